@@ -1,0 +1,97 @@
+"""The one interface every component has, FMU slave or Python block.
+
+The master sees only this: named, unit-carrying inputs and outputs, which outputs
+feed through directly from which inputs, and a fixed sequence of calls per macro step.
+Values cross the interface as float64 numpy arrays in the order of ``inputs`` and
+``outputs``, so the hot loop never looks a name up.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Port:
+    """One input or output of a component.
+
+    ``unit`` uses the FMI/Modelica unit syntax (``"rad/s"``, ``"N.m"``, ``"1"``);
+    ``kind`` is ``"Real"``, ``"Integer"`` or ``"Boolean"`` (carried as float64).
+    """
+
+    name: str
+    unit: str = "1"
+    description: str = ""
+    kind: str = "Real"
+    start: float = 0.0
+
+
+class Component(ABC):
+    """A block the master steps.
+
+    Per macro step the master calls, for each component in its order,
+    ``set_inputs`` then ``step`` then ``get_outputs`` (Gauss-Seidel), or all
+    ``set_inputs``/``step`` first and all ``get_outputs`` after (Jacobi).
+    Before the first step it calls ``initialize`` once and then propagates
+    ``set_inputs``/``get_outputs`` in feedthrough order to get consistent values at
+    the start time. ``terminate`` is always called, also after an error.
+    """
+
+    name: str
+    inputs: tuple[Port, ...] = ()
+    outputs: tuple[Port, ...] = ()
+    #: output name -> names of the inputs it depends on without delay
+    feedthrough: dict[str, tuple[str, ...]] = {}
+    #: seconds between steps of this block; ``None`` steps with every macro step
+    sample_time: float | None = None
+
+    def initialize(self, start_time: float) -> None:
+        """Prepare for a run starting at ``start_time`` (s)."""
+
+    @abstractmethod
+    def set_inputs(self, values: np.ndarray) -> None:
+        """Take input values, in the order of ``inputs``."""
+
+    @abstractmethod
+    def step(self, time: float, step_size: float) -> None:
+        """Advance from ``time`` to ``time + step_size`` (s)."""
+
+    @abstractmethod
+    def get_outputs(self) -> np.ndarray:
+        """Return the output values, in the order of ``outputs``."""
+
+    def terminate(self) -> None:
+        """Release resources; safe to call more than once."""
+
+    def input_names(self) -> list[str]:
+        return [port.name for port in self.inputs]
+
+    def output_names(self) -> list[str]:
+        return [port.name for port in self.outputs]
+
+
+class PythonBlock(Component):
+    """Base for blocks written in Python: holds input and output buffers.
+
+    Subclasses declare ``inputs``/``outputs`` and implement ``step`` (and, for
+    feedthrough outputs, ``update_outputs``) reading ``self.u`` and writing ``self.y``.
+    """
+
+    def __init__(self, name: str):
+        self.name = name
+        self.u = np.array([port.start for port in self.inputs], dtype=float)
+        self.y = np.array([port.start for port in self.outputs], dtype=float)
+
+    def set_inputs(self, values: np.ndarray) -> None:
+        self.u[:] = values
+        if self.feedthrough:
+            self.update_outputs()
+
+    def update_outputs(self) -> None:
+        """Recompute feedthrough outputs from ``self.u``; blocks with feedthrough override."""
+
+    def get_outputs(self) -> np.ndarray:
+        return self.y
