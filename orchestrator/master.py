@@ -1,0 +1,313 @@
+"""The co-simulation master: steps checked systems with a fixed macro step.
+
+All signals live in one flat float64 vector: one slot per output and per fixed input.
+Each component reads its inputs by an integer index array and writes its outputs by
+another, so the hot loop does no name look-up. Components run in the order of the
+feedthrough graph, either Gauss-Seidel (each sees the outputs its predecessors
+computed in this step) or Jacobi (all see the values at the start of the step).
+"""
+
+from __future__ import annotations
+
+import heapq
+import sys
+import time as clock
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from orchestrator.component import Component
+from orchestrator.results import Result, package_versions
+from orchestrator.system import Signal, System, SystemDescriptionError, strongly_connected
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+
+
+class SimulationError(RuntimeError):
+    """A component failed; names it and the time, and keeps what was recorded until then."""
+
+    def __init__(self, message: str, component: str, time: float, partial_result: Result):
+        super().__init__(message)
+        self.component = component
+        self.time = time
+        self.partial_result = partial_result
+
+
+def execution_order(system: System) -> list[Component]:
+    """Components ordered so that each comes after those whose outputs it feeds through.
+
+    A is before B if an output of A drives an input of B that some output of B depends
+    on without delay. Cycles of such edges (legal when no variable-level loop exists)
+    are run in declaration order; independent components keep declaration order too.
+    """
+    names = list(system.components)
+    rank = {name: i for i, name in enumerate(names)}
+    after: dict[str, set[str]] = {name: set() for name in names}
+    for source, target in system.connections:
+        feeding = system.components[target.component].feedthrough.values()
+        if source.component != target.component and any(target.port in inputs for inputs in feeding):
+            after[source.component].add(target.component)
+
+    groups = [sorted(scc, key=rank.__getitem__) for scc in strongly_connected(after)]
+    group_of = {name: g for g, scc in enumerate(groups) for name in scc}
+    successors: list[set[int]] = [set() for _ in groups]
+    waiting = [0] * len(groups)
+    for name, targets in after.items():
+        for target in targets:
+            a, b = group_of[name], group_of[target]
+            if a != b and b not in successors[a]:
+                successors[a].add(b)
+                waiting[b] += 1
+    ready = [(rank[groups[g][0]], g) for g in range(len(groups)) if not waiting[g]]
+    heapq.heapify(ready)
+    order: list[Component] = []
+    while ready:
+        _, g = heapq.heappop(ready)
+        order += (system.components[name] for name in groups[g])
+        for b in successors[g]:
+            waiting[b] -= 1
+            if not waiting[b]:
+                heapq.heappush(ready, (rank[groups[b][0]], b))
+    return order
+
+
+class Master:
+    """Runs a checked system with a fixed macro step ``step_size`` (s).
+
+    ``algorithm`` is ``"gauss-seidel"`` (default) or ``"jacobi"``. ``record`` names the signals to keep (outputs, or inputs, which record what drives
+    them); by default all outputs. Every ``record_every``-th macro step is kept, and the
+    last one always. ``progress`` shows a bar on stderr; ``None`` shows it only when
+    stderr is a terminal and the run takes more than a second.
+    """
+
+    def __init__(
+        self,
+        system: System,
+        *,
+        step_size: float = 0.01,
+        algorithm: str = "gauss-seidel",
+        record: Sequence[str] | None = None,
+        record_every: int = 1,
+        progress: bool | None = None,
+    ):
+        if not step_size > 0:
+            raise ValueError(f"step_size must be positive, not {step_size}")
+        if algorithm not in ALGORITHMS:
+            raise ValueError(f"unknown algorithm {algorithm!r}; use one of {', '.join(ALGORITHMS)}")
+        if record_every < 1:
+            raise ValueError(f"record_every must be at least 1, not {record_every}")
+        system.check()
+        self.system = system
+        self.step_size = step_size
+        self.algorithm = algorithm
+        self.record_every = record_every
+        self.progress = sys.stderr.isatty() if progress is None else progress
+        self.order = execution_order(system)
+        self._slots, self._start = self._allocate_slots()
+        drivers = system.drivers()
+        self._input_index = [
+            np.array([self._slot(Signal(c.name, p), drivers) for p in c.input_names()], dtype=np.intp)
+            for c in self.order
+        ]
+        self._output_index = [
+            np.array([self._slots[Signal(c.name, p)] for p in c.output_names()], dtype=np.intp) for c in self.order
+        ]
+        self._every = [self._steps_per_sample(c) for c in self.order]
+        names = record if record is not None else [
+            str(Signal(c.name, p)) for c in system.components.values() for p in c.output_names()
+        ]
+        self.recorded = list(dict.fromkeys(names))
+        self._units = {name: system.port(name).unit for name in self.recorded}
+        self._record_index = np.array([self._slot(Signal.parse(n), drivers) for n in self.recorded], dtype=np.intp)
+
+    def run(self, stop_time: float, start_time: float = 0.0, metadata: Mapping[str, Any] | None = None) -> Result:
+        """Simulate from ``start_time`` to ``stop_time`` (s); ``metadata`` is added to the result's.
+
+        Raises ``SimulationError`` when a component fails; ``terminate`` is called on
+        every component in any case.
+        """
+        h = self.step_size
+        n_steps = round((stop_time - start_time) / h)
+        if n_steps < 1 or abs(n_steps * h - (stop_time - start_time)) > 1e-9 * max(abs(stop_time), h):
+            raise ValueError(f"stop_time - start_time = {stop_time - start_time} s is not a positive multiple of {h} s")
+        info = {
+            "config": {
+                "start_time": start_time,
+                "stop_time": stop_time,
+                "step_size": h,
+                "algorithm": self.algorithm,
+                "record_every": self.record_every,
+                "order": [c.name for c in self.order],
+                "system": self.system.describe(),
+            },
+            "versions": package_versions(),
+            **(metadata or {}),
+        }
+        rows = len(range(0, n_steps + 1, self.record_every)) + (n_steps % self.record_every != 0)
+        recording = np.empty((rows, len(self.recorded)))
+        recorded_steps = np.empty(rows, dtype=np.int64)
+
+        def result(row: int, complete: bool) -> Result:
+            frame = pd.DataFrame(recording[:row], columns=self.recorded)
+            frame.insert(0, "time", start_time + recorded_steps[:row] * h)
+            return Result(frame, {"time": "s", **self._units}, {**info, "complete": complete})
+
+        error: SimulationError | None = None
+        try:
+            values = self._initialize(start_time)
+            recording[0], recorded_steps[0] = values[self._record_index], 0
+            self._loop(values, n_steps, start_time, recording, recorded_steps)
+        except _Failure as failure:
+            error = SimulationError(
+                f"component {failure.component.name!r} failed {failure.doing} t = {failure.time:g} s: {failure.__cause__}",
+                failure.component.name,
+                failure.time,
+                result(failure.rows, False),
+            )
+            error.__cause__ = failure.__cause__
+        finally:
+            stuck = _terminate(self.order)
+        if error is not None:
+            for component, exc in stuck:
+                error.add_note(f"component {component.name!r} also failed to terminate: {exc}")
+            raise error
+        if stuck:
+            component, exc = stuck[0]
+            raise SimulationError(
+                f"component {component.name!r} failed to terminate: {exc}", component.name, stop_time, result(rows, True)
+            ) from exc
+        return result(rows, True)
+
+    def _initialize(self, start_time: float) -> np.ndarray:
+        """Initialise every component, then propagate until the start values are consistent."""
+        values = self._start.copy()
+        component = self.order[0]
+        try:
+            for component in self.order:
+                component.initialize(start_time)
+            for _ in self.order:  # one pass per component bounds any chain of feedthrough
+                before = values.copy()
+                for component, inputs, outputs in zip(self.order, self._input_index, self._output_index):
+                    component.set_inputs(values[inputs])
+                    values[outputs] = component.get_outputs()
+                if np.array_equal(values, before, equal_nan=True):
+                    break
+        except Exception as exc:
+            raise _Failure(component, "to initialise at", start_time, 0) from exc
+        return values
+
+    def _loop(
+        self, values: np.ndarray, n_steps: int, t0: float, recording: np.ndarray, recorded_steps: np.ndarray
+    ) -> None:
+        """The macro steps, recording into the pre-allocated rows after the first."""
+        h = self.step_size
+        plan = [
+            (c, c.set_inputs, c.step, c.get_outputs, inputs, outputs, every, every * h, n_steps - every)
+            for c, inputs, outputs, every in zip(self.order, self._input_index, self._output_index, self._every)
+        ]
+        jacobi = self.algorithm == "jacobi"
+        record_index, record_every = self._record_index, self.record_every
+        bar = _ProgressBar(n_steps, t0, h) if self.progress else None
+        next_check = 1 if bar else -1
+        row, t, component = 1, t0, self.order[0]
+        try:
+            for n in range(n_steps):
+                t = t0 + n * h
+                for component, set_inputs, step, get_outputs, inputs, outputs, every, hk, full_until in plan:
+                    if n % every == 0:
+                        set_inputs(values[inputs])
+                        step(t, hk if n <= full_until else (n_steps - n) * h)  # no step past stop_time
+                        if not jacobi:
+                            values[outputs] = get_outputs()
+                if jacobi:
+                    for component, _, _, get_outputs, _, outputs, every, _, _ in plan:
+                        if n % every == 0:
+                            values[outputs] = get_outputs()
+                if (n + 1) % record_every == 0 or n + 1 == n_steps:
+                    recording[row], recorded_steps[row] = values[record_index], n + 1
+                    row += 1
+                if n == next_check:
+                    next_check = bar.update(n)
+        except Exception as exc:
+            if bar:
+                bar.close(finished=False)
+            raise _Failure(component, "in the step from", t, row) from exc
+        if bar:
+            bar.close(finished=True)
+
+    def _allocate_slots(self) -> tuple[dict[Signal, int], np.ndarray]:
+        """One slot per output and per fixed input, with its start value."""
+        slots: dict[Signal, int] = {}
+        start: list[float] = []
+        for component in self.system.components.values():
+            for port in component.outputs:
+                slots[Signal(component.name, port.name)] = len(start)
+                start.append(port.start)
+        for signal in self.system.fixed:
+            slots[signal] = len(start)
+            start.append(self.system.fixed_value(signal))
+        return slots, np.array(start, dtype=float)
+
+    def _slot(self, signal: Signal, drivers: Mapping[Signal, Signal]) -> int:
+        """The slot holding ``signal``: its own, or for a connected input its driver's."""
+        return self._slots[drivers.get(signal, signal)]
+
+    def _steps_per_sample(self, component: Component) -> int:
+        if component.sample_time is None:
+            return 1
+        every = round(component.sample_time / self.step_size)
+        if every < 1 or abs(every * self.step_size - component.sample_time) > 1e-9 * component.sample_time:
+            raise SystemDescriptionError(
+                f"component {component.name!r} has sample_time {component.sample_time} s, "
+                f"which is not an integer multiple of the step size {self.step_size} s"
+            )
+        return every
+
+
+class _Failure(Exception):
+    """Internal: carries where a component failed up to ``Master.run``."""
+
+    def __init__(self, component: Component, doing: str, time: float, rows: int):
+        self.component, self.doing, self.time, self.rows = component, doing, time, rows
+
+
+def _terminate(components: Sequence[Component]) -> list[tuple[Component, Exception]]:
+    """Terminate every component; return those that failed to."""
+    stuck = []
+    for component in components:
+        try:
+            component.terminate()
+        except Exception as exc:
+            stuck.append((component, exc))
+    return stuck
+
+
+class _ProgressBar:
+    """A one-line bar on stderr, drawn only after the first second, at most ten times a second."""
+
+    def __init__(self, n_steps: int, t0: float, h: float):
+        self.n_steps, self.t0, self.h = n_steps, t0, h
+        self.started = clock.monotonic()
+        self.drawn = False
+
+    def update(self, n: int) -> int:
+        """Draw for step ``n`` if due; return the step at which to look again (~0.1 s later)."""
+        elapsed = clock.monotonic() - self.started
+        if elapsed > 1.0:
+            self._draw(n + 1)
+        steps_per_second = n / elapsed if elapsed > 0 else n
+        return n + max(1, int(0.1 * steps_per_second))
+
+    def close(self, finished: bool) -> None:
+        if self.drawn:
+            if finished:
+                self._draw(self.n_steps)
+            sys.stderr.write("\n")
+
+    def _draw(self, done: int) -> None:
+        fraction = done / self.n_steps
+        sys.stderr.write(f"\r[{'#' * int(30 * fraction):<30}] {100 * fraction:5.1f}%  t = {self.t0 + done * self.h:.1f} s")
+        sys.stderr.flush()
+        self.drawn = True

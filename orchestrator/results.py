@@ -1,0 +1,288 @@
+"""The result of a run, its files (CSV, Parquet, MAT) and its plots.
+
+Signals stay in SI units in every file; only plots convert (km/h, rpm, %) and say so.
+Every writer writes a temporary file beside the target and renames it, so a failed
+write leaves nothing half-written behind.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+import orchestrator
+
+_PARQUET_KEY = b"driveline"
+_MAT_NAME = "result"
+
+
+@dataclass(eq=False)
+class Result:
+    """Signals over time: ``signals`` has a ``time`` column (s) and one per ``component.port``."""
+
+    signals: pd.DataFrame
+    units: dict[str, str] = field(default_factory=dict)
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if "time" not in self.signals.columns:
+            raise ValueError("a result needs a 'time' column")
+        self.units = {"time": "s", **self.units}
+
+    @property
+    def complete(self) -> bool:
+        """False for the partial result of a run that stopped on an error."""
+        return bool(self.metadata.get("complete", False))
+
+    def write(self, path: str | Path) -> Path:
+        """Write in the format the suffix names: ``.csv``, ``.parquet`` or ``.mat``."""
+        return _by_suffix(path, {".csv": self.write_csv, ".parquet": self.write_parquet, ".mat": self.write_mat})(path)
+
+    def write_csv(self, path: str | Path) -> Path:
+        """Plain CSV, ``time`` first; units and metadata go to ``<stem>.meta.json`` beside it."""
+        path = Path(path)
+        sidecar = _json({"units": self.units, "metadata": self.metadata})
+        with _atomic(path) as data_tmp, _atomic(_sidecar_path(path)) as meta_tmp:
+            self._time_first().to_csv(data_tmp, index=False)
+            meta_tmp.write_text(sidecar, encoding="utf-8")
+        return path
+
+    def write_parquet(self, path: str | Path) -> Path:
+        """Parquet with units and metadata in the schema metadata."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        path = Path(path)
+        table = pa.Table.from_pandas(self._time_first(), preserve_index=False)
+        extra = {_PARQUET_KEY: _json({"units": self.units, "metadata": self.metadata}).encode()}
+        table = table.replace_schema_metadata({**(table.schema.metadata or {}), **extra})
+        with _atomic(path) as tmp:
+            pq.write_table(table, tmp)
+        return path
+
+    def write_mat(self, path: str | Path, variable: str = _MAT_NAME) -> Path:
+        """MATLAB/Simulink "Structure with time" in variable ``variable``.
+
+        ``time`` is a column vector; ``signals`` a 1xN struct array with ``values``
+        (column), ``label`` (``component.port``), ``dimensions``, ``blockName``
+        (the component) and, beyond Simulink's fields, ``unit``. The struct's
+        ``metadata`` field holds the metadata as JSON text.
+        """
+        from scipy.io import savemat
+
+        path = Path(path)
+        names = [c for c in self.signals.columns if c != "time"]
+        fields = [("values", object), ("label", object), ("dimensions", object), ("blockName", object), ("unit", object)]
+        signals = np.zeros((1, len(names)), dtype=fields)
+        for i, name in enumerate(names):
+            values = self.signals[name].to_numpy(dtype=float).reshape(-1, 1)
+            signals[0, i] = (values, name, 1.0, name.partition(".")[0], self.units.get(name, ""))
+        struct = {
+            "time": self.signals["time"].to_numpy(dtype=float).reshape(-1, 1),
+            "signals": signals,
+            "blockName": "driveline",
+            "metadata": _json(self.metadata),
+        }
+        with _atomic(path) as tmp:
+            savemat(tmp, {variable: struct}, do_compression=True)
+        return path
+
+    def _time_first(self) -> pd.DataFrame:
+        return self.signals[["time", *(c for c in self.signals.columns if c != "time")]]
+
+
+def read_result(path: str | Path) -> Result:
+    """Read a result written by ``Result.write_*``, or a Simulink structure-with-time MAT file."""
+    return _by_suffix(path, {".csv": _read_csv, ".parquet": _read_parquet, ".mat": _read_mat})(Path(path))
+
+
+def package_versions() -> dict[str, str | None]:
+    """Versions of Python and the packages a run's numbers depend on."""
+    versions: dict[str, str | None] = {"python": sys.version.split()[0], "orchestrator": orchestrator.__version__}
+    for package in ("numpy", "scipy", "pandas", "fmpy"):
+        try:
+            versions[package] = importlib_metadata.version(package)
+        except importlib_metadata.PackageNotFoundError:
+            versions[package] = None
+    return versions
+
+
+def _read_csv(path: Path) -> Result:
+    signals = pd.read_csv(path, engine="pyarrow")  # correctly rounded floats on every pandas
+    sidecar = _sidecar_path(path)
+    extra = json.loads(sidecar.read_text(encoding="utf-8")) if sidecar.exists() else {}
+    return Result(signals, extra.get("units", {}), extra.get("metadata", {}))
+
+
+def _read_parquet(path: Path) -> Result:
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    extra = json.loads((table.schema.metadata or {}).get(_PARQUET_KEY, b"{}"))
+    return Result(table.to_pandas(), extra.get("units", {}), extra.get("metadata", {}))
+
+
+def _read_mat(path: Path) -> Result:
+    from scipy.io import loadmat
+
+    variables = loadmat(path, squeeze_me=False, struct_as_record=True)
+    structs = [
+        value[0, 0]
+        for name, value in variables.items()
+        if not name.startswith("__") and value.dtype.names and {"time", "signals"} <= set(value.dtype.names)
+    ]
+    if not structs:
+        raise ValueError(f"{path}: no structure with time (a struct with 'time' and 'signals' fields) in this MAT file")
+    struct = structs[0]
+    time = np.asarray(struct["time"], dtype=float).ravel()
+    if time.size == 0:
+        raise ValueError(f"{path}: the structure has an empty 'time'; log it as 'Structure with time'")
+    columns: dict[str, np.ndarray] = {"time": time}
+    units = {"time": "s"}
+    names = struct["signals"].dtype.names
+    for i, signal in enumerate(struct["signals"].ravel()):
+        values = np.asarray(signal["values"], dtype=float)
+        if values.ndim != 2 or values.shape[0] != time.size:
+            raise ValueError(f"{path}: signal {i + 1} has values of shape {values.shape}, not (len(time), width)")
+        label = _mat_text(signal["label"]) if "label" in names else ""
+        label = label or (_mat_text(signal["blockName"]) if "blockName" in names else "") or f"signal{i + 1}"
+        labels = [label] if values.shape[1] == 1 else [f"{label}[{j + 1}]" for j in range(values.shape[1])]
+        for j, column in enumerate(labels):
+            columns[column] = values[:, j]
+            if "unit" in names:
+                units[column] = _mat_text(signal["unit"])
+    fields = struct.dtype.names
+    extra = json.loads(_mat_text(struct["metadata"])) if "metadata" in fields else {}
+    return Result(pd.DataFrame(columns), units, extra)
+
+
+def _mat_text(value: np.ndarray) -> str:
+    return "".join(np.asarray(value).ravel().tolist())
+
+
+def _by_suffix(path: str | Path, choices: dict[str, Callable[..., Any]]) -> Callable[..., Any]:
+    suffix = Path(path).suffix.lower()
+    if suffix not in choices:
+        raise ValueError(f"{path}: unknown result format {suffix!r}; use one of {', '.join(choices)}")
+    return choices[suffix]
+
+
+def _sidecar_path(path: Path) -> Path:
+    return path.with_name(f"{path.stem}.meta.json")
+
+
+@contextmanager
+def _atomic(path: Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(handle)
+    tmp = Path(name)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _json(value: Any) -> str:
+    return json.dumps(value, indent=2, default=_json_default)
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"metadata value {value!r} of type {type(value).__name__} cannot be stored as JSON")
+
+
+# --- plots -------------------------------------------------------------------
+
+_RPM_PER_RAD_S = 60.0 / (2.0 * np.pi)
+
+
+@dataclass(frozen=True)
+class _Curve:
+    signal: str
+    label: str
+    scale: float = 1.0
+    right: bool = False  # on a second y axis
+    step: bool = False
+
+
+@dataclass(frozen=True)
+class _Panel:
+    file: str
+    title: str
+    left: str
+    curves: tuple[_Curve, ...]
+    right: str = ""
+
+
+_PANELS = (
+    _Panel("speed.png", "Vehicle speed", "speed (km/h)", (
+        _Curve("cycle.speed", "reference", 3.6),
+        _Curve("vehicle.speed", "vehicle", 3.6),
+    )),
+    _Panel("gear.png", "Gear", "gear", (_Curve("shift.gear", "gear", step=True),)),
+    _Panel("engine_speed.png", "Engine speed", "engine speed (rpm)", (
+        _Curve("engine.speed", "engine", _RPM_PER_RAD_S),
+    )),
+    _Panel("pedal_brake.png", "Pedal and brake", "pedal (%)", (
+        _Curve("driver.pedal", "pedal", 100.0),
+        _Curve("driver.brakeForce", "brake force", 1e-3, right=True),
+    ), right="brake force (kN)"),
+    _Panel("fuel.png", "Fuel", "fuel mass flow (g/s)", (
+        _Curve("engine.fuelMassFlow", "mass flow", 1e3),
+        _Curve("engine.fuelMass", "fuel used", 1e3, right=True),
+    ), right="fuel used (g)"),
+)
+
+
+def plot_drive_cycle(result: Result, out_dir: str | Path) -> list[Path]:
+    """Write one PNG per drive-cycle panel whose signals are in ``result``; return their paths."""
+    out_dir = Path(out_dir)
+    return [_plot_panel(result.signals, panel, out_dir / panel.file) for panel in _PANELS if _has_any(result, panel)]
+
+
+def _has_any(result: Result, panel: _Panel) -> bool:
+    return any(curve.signal in result.signals for curve in panel.curves)
+
+
+def _plot_panel(signals: pd.DataFrame, panel: _Panel, path: Path) -> Path:
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(8, 3.5), layout="constrained")
+    left = figure.add_subplot()
+    right = left.twinx() if any(c.right and c.signal in signals for c in panel.curves) else None
+    time = signals["time"].to_numpy()
+    lines = []
+    for number, curve in enumerate(c for c in panel.curves if c.signal in signals):
+        axes = right if curve.right else left
+        values = signals[curve.signal].to_numpy() * curve.scale
+        draw = axes.step if curve.step else axes.plot
+        kwargs = {"where": "post"} if curve.step else {}
+        lines += draw(time, values, color=f"C{number}", label=curve.label, **kwargs)
+    left.set(title=panel.title, xlabel="time (s)", ylabel=panel.left)
+    left.grid(True, alpha=0.3)
+    if right is not None:
+        right.set_ylabel(panel.right)
+    if len(lines) > 1:
+        left.legend(handles=lines, loc="best")
+    with _atomic(path) as tmp:
+        figure.savefig(tmp, format="png", dpi=120)
+    return path

@@ -1,0 +1,160 @@
+"""Result files round-trip, the MAT layout is Simulink's, failed writes leave nothing, plots."""
+
+import json
+import os
+
+import numpy as np
+import pandas as pd
+import pytest
+import scipy.io
+
+from orchestrator.results import Result, package_versions, plot_drive_cycle, read_result
+
+TIME = np.linspace(0.0, 2.0, 21)
+SPEED = 10.0 * np.sin(TIME)
+GEAR = np.minimum(1.0 + np.floor(TIME), 3.0)
+
+
+def sample(**extra_metadata):
+    signals = pd.DataFrame({"time": TIME, "vehicle.speed": SPEED, "shift.gear": GEAR})
+    units = {"time": "s", "vehicle.speed": "m/s", "shift.gear": "1"}
+    metadata = {"complete": True, "config": {"step_size": 0.1, "cycle": "FTP-75"}, "fmu_sha256": {"engine": "ab12"}}
+    return Result(signals, units, {**metadata, **extra_metadata})
+
+
+def assert_same(back, original):
+    pd.testing.assert_frame_equal(back.signals, original.signals, check_exact=True)
+    assert back.units == original.units
+    assert back.metadata == original.metadata
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet", ".mat"])
+def test_round_trip(tmp_path, suffix):
+    original = sample()
+    path = original.write(tmp_path / f"run{suffix}")
+    assert_same(read_result(path), original)
+
+
+def test_csv_is_plain_with_a_json_sidecar(tmp_path):
+    shuffled = sample()
+    shuffled.signals = shuffled.signals[["vehicle.speed", "time", "shift.gear"]]
+    shuffled.write_csv(tmp_path / "run.csv")
+    lines = (tmp_path / "run.csv").read_text().splitlines()
+    assert lines[0] == "time,vehicle.speed,shift.gear"
+    assert [float(x) for x in lines[3].split(",")] == [TIME[2], SPEED[2], GEAR[2]]
+    sidecar = json.loads((tmp_path / "run.meta.json").read_text())
+    assert sidecar["units"]["vehicle.speed"] == "m/s" and sidecar["metadata"]["complete"] is True
+
+
+def test_parquet_keeps_units_in_schema_metadata(tmp_path):
+    import pyarrow.parquet as pq
+
+    sample().write_parquet(tmp_path / "run.parquet")
+    schema = pq.read_schema(tmp_path / "run.parquet")
+    assert json.loads(schema.metadata[b"driveline"])["units"]["vehicle.speed"] == "m/s"
+    assert schema.names == ["time", "vehicle.speed", "shift.gear"]
+
+
+def test_mat_has_the_structure_with_time_layout(tmp_path):
+    sample().write_mat(tmp_path / "run.mat")
+    result = scipy.io.loadmat(tmp_path / "run.mat")["result"][0, 0]
+    assert {"time", "signals", "blockName"} <= set(result.dtype.names)
+    np.testing.assert_array_equal(result["time"], TIME.reshape(-1, 1))
+    signals = result["signals"]
+    assert signals.shape == (1, 2)
+    assert {"values", "label", "dimensions", "blockName"} <= set(signals.dtype.names)
+    speed = signals[0, 0]
+    np.testing.assert_array_equal(speed["values"], SPEED.reshape(-1, 1))
+    assert speed["label"][0] == "vehicle.speed"
+    assert speed["blockName"][0] == "vehicle"
+    assert speed["dimensions"][0, 0] == 1
+    np.testing.assert_array_equal(signals[0, 1]["values"], GEAR.reshape(-1, 1))
+
+
+def test_reads_a_simulink_structure_with_time_not_written_by_us(tmp_path):
+    t = np.arange(5) * 0.5
+    two = np.column_stack([t**2, -t])
+    signals = np.zeros((1, 2), dtype=[("values", object), ("dimensions", object), ("label", object), ("blockName", object)])
+    signals[0, 0] = (np.sin(t).reshape(-1, 1), 1.0, "speed", "model/Vehicle")
+    signals[0, 1] = (two, 2.0, "", "model/Engine")
+    scipy.io.savemat(
+        tmp_path / "simout.mat",
+        {"other": np.eye(2), "simout": {"time": t.reshape(-1, 1), "signals": signals, "blockName": "model/To Workspace"}},
+    )
+    result = read_result(tmp_path / "simout.mat")
+    assert list(result.signals.columns) == ["time", "speed", "model/Engine[1]", "model/Engine[2]"]
+    np.testing.assert_array_equal(result.signals["time"], t)
+    np.testing.assert_array_equal(result.signals["speed"], np.sin(t))
+    np.testing.assert_array_equal(result.signals["model/Engine[1]"], t**2)
+    np.testing.assert_array_equal(result.signals["model/Engine[2]"], -t)
+    assert result.metadata == {} and result.units == {"time": "s"}
+
+
+def test_reads_a_foreign_csv_without_sidecar(tmp_path):
+    (tmp_path / "log.csv").write_text("time,engine.speed\n0,100.5\n0.5,101.25\n")
+    result = read_result(tmp_path / "log.csv")
+    np.testing.assert_array_equal(result.signals["engine.speed"], [100.5, 101.25])
+    assert result.units == {"time": "s"} and not result.complete
+
+
+def test_mat_without_structure_is_refused(tmp_path):
+    scipy.io.savemat(tmp_path / "x.mat", {"x": np.ones(3)})
+    with pytest.raises(ValueError, match="no structure with time"):
+        read_result(tmp_path / "x.mat")
+
+
+@pytest.mark.parametrize(
+    ("suffix", "target"),
+    [(".csv", "pandas.DataFrame.to_csv"), (".parquet", "pyarrow.parquet.write_table"), (".mat", "scipy.io.savemat")],
+)
+def test_failed_write_leaves_no_temporary_file_and_the_old_file_intact(tmp_path, monkeypatch, suffix, target):
+    path = tmp_path / f"run{suffix}"
+    path.write_bytes(b"old")
+
+    def half_write(*args, **kwargs):
+        destination = next(a for a in args if isinstance(a, (str, os.PathLike)))
+        with open(destination, "wb") as handle:
+            handle.write(b"half")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(target, half_write)
+    with pytest.raises(OSError, match="disk full"):
+        sample().write(path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]
+    assert path.read_bytes() == b"old"
+
+
+def test_metadata_that_is_not_json_is_refused_before_writing(tmp_path):
+    with pytest.raises(TypeError, match="object"):
+        sample(bad=object()).write_csv(tmp_path / "run.csv")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unknown_format_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="unknown result format '.xlsx'"):
+        sample().write(tmp_path / "run.xlsx")
+
+
+def test_a_result_needs_time():
+    with pytest.raises(ValueError, match="'time'"):
+        Result(pd.DataFrame({"x": [1.0]}))
+
+
+def test_package_versions():
+    versions = package_versions()
+    assert {"numpy", "scipy", "pandas", "fmpy", "orchestrator"} <= set(versions)
+    assert versions["numpy"] == np.__version__
+
+
+def test_drive_cycle_plots_skip_absent_panels(tmp_path):
+    full = pd.DataFrame({"time": TIME})
+    for name in ("vehicle.speed", "cycle.speed", "shift.gear", "engine.speed", "driver.pedal",
+                 "driver.brakeForce", "engine.fuelMassFlow", "engine.fuelMass"):
+        full[name] = np.abs(SPEED)
+    written = plot_drive_cycle(Result(full), tmp_path / "all")
+    assert [p.name for p in written] == ["speed.png", "gear.png", "engine_speed.png", "pedal_brake.png", "fuel.png"]
+    assert all(p.read_bytes().startswith(b"\x89PNG") for p in written)
+    assert sorted(p.name for p in (tmp_path / "all").iterdir()) == sorted(p.name for p in written)
+
+    only_speed = plot_drive_cycle(sample(), tmp_path / "some")
+    assert [p.name for p in only_speed] == ["speed.png", "gear.png"]
