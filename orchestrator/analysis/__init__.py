@@ -1,0 +1,1 @@
+"""Analysis of run results: metrics, and later the wide-open-throttle test and comparisons."""

@@ -1,0 +1,265 @@
+"""The ``shift`` block: the transmission controller as an explicit state machine.
+
+Like the Stateflow chart of the MathWorks ``sldemo_autotrans`` example (``steady_state``,
+``upshifting``, ``downshifting``, wait ``TWAIT`` ticks), with three additions: a minimum time in
+gear, first gear at standstill, and kick-down. States:
+
+* ``steady``: in gear n, no shift requested;
+* ``upshift_pending``: speed above the upshift line of gear n at the current pedal;
+* ``downshift_pending``: speed below the downshift line of gear n at the current pedal.
+
+A pending shift fires when its condition has held for ``debounce_s`` *and* the gear has been
+engaged for at least ``min_time_in_gear_s`` (counted from the last shift); it is cancelled as
+soon as the condition lapses. Normal shifts change one gear at a time. Overriding both timers:
+
+* standstill — vehicle speed below ``standstill_speed``: straight to 1st gear;
+* kick-down — pedal at or above ``kickdown_pedal`` while rising faster than
+  ``kickdown_pedal_rate``: straight to the lowest gear whose upshift line at that pedal is above
+  the current speed (several gears at once if need be). Re-armed when the pedal drops below
+  ``kickdown_pedal`` again.
+
+Timing: the gear is a state, so ``gear`` has no feedthrough. ``step(t, h)`` evaluates the chart
+on the inputs at ``t`` and the new gear is the output at ``t + h`` (the step after the condition
+held). Time is counted by summing the step sizes received, so it works with any macro step or
+``sample_time``; with 0.04 s steps the default 0.08 s debounce is the chart's TWAIT = 2 ticks:
+condition seen at t0, t0 + 0.04, t0 + 0.08 -> shift fires at t0 + 0.08, new gear at t0 + 0.12.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from orchestrator.component import Port, PythonBlock
+from orchestrator.schedules.schedule import ShiftSchedule
+
+STATES = ("steady", "upshift_pending", "downshift_pending")
+_TIME_TOLERANCE = 1e-9  # s, so that summed step sizes reach the debounce time
+
+
+@dataclass(frozen=True)
+class ShiftControllerParameters:
+    """Timing and thresholds of the shift logic (SI)."""
+
+    debounce_s: float = 0.08
+    """time a shift condition must hold before the shift fires (s); TWAIT = 2 x 40 ms"""
+    min_time_in_gear_s: float = 1.0
+    """minimum time after a shift before the next normal shift may fire (s)"""
+    standstill_speed: float = 0.5
+    """vehicle speed below which the controller engages 1st gear at once (m/s, 1.8 km/h)"""
+    kickdown_pedal: float = 0.9
+    """pedal position (1) at or above which a fast pedal increase triggers kick-down"""
+    kickdown_pedal_rate: float = 2.0
+    """pedal rate (1/s) above which the increase counts as fast (full travel in 0.5 s)"""
+    initial_gear: int = 1
+    """gear at the start of a run"""
+
+    def __post_init__(self) -> None:
+        for field in ("debounce_s", "min_time_in_gear_s", "standstill_speed", "kickdown_pedal_rate"):
+            value = getattr(self, field)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"shift controller parameter {field} must be a finite number >= 0, got {value!r}")
+        if not 0 < self.kickdown_pedal <= 1:
+            raise ValueError(f"shift controller parameter kickdown_pedal must lie in (0, 1], got {self.kickdown_pedal!r}")
+
+
+class Transition(NamedTuple):
+    """One arrow of the chart, in evaluation order within its source state."""
+
+    source: str
+    target: str
+    guard: str  # name of a ShiftController method returning bool
+    action: str | None  # name of a ShiftController method changing the gear, or None
+    label: str  # human-readable guard / action, Stateflow style
+
+
+#: the chart; transitions leaving a state are tried in this order, the first enabled one is taken
+TRANSITIONS: tuple[Transition, ...] = (
+    Transition("steady", "steady", "_standstill", "_engage_first", "[v below standstill speed and n above 1] / n = 1"),
+    Transition("steady", "steady", "_kickdown", "_kick_down", "[kick-down] / n = lowest gear with v below its upshift line"),
+    Transition("steady", "upshift_pending", "_up_condition", None, "[v above upshift line of n at pedal]"),
+    Transition("steady", "downshift_pending", "_down_condition", None, "[v below downshift line of n at pedal]"),
+    Transition("upshift_pending", "steady", "_standstill", "_engage_first", "[v below standstill speed and n above 1] / n = 1"),
+    Transition("upshift_pending", "steady", "_kickdown", "_kick_down", "[kick-down] / n = lowest gear with v below its upshift line"),
+    Transition("upshift_pending", "steady", "_up_lapsed", None, "[v no longer above upshift line] cancel"),
+    Transition("upshift_pending", "steady", "_up_ready", "_shift_up", "[held for debounce and time in gear at least minimum] / n = n + 1"),
+    Transition("downshift_pending", "steady", "_standstill", "_engage_first", "[v below standstill speed and n above 1] / n = 1"),
+    Transition("downshift_pending", "steady", "_kickdown", "_kick_down", "[kick-down] / n = lowest gear with v below its upshift line"),
+    Transition("downshift_pending", "steady", "_down_lapsed", None, "[v no longer below downshift line] cancel"),
+    Transition("downshift_pending", "steady", "_down_ready", "_shift_down", "[held for debounce and time in gear at least minimum] / n = n - 1"),
+)
+
+
+class ShiftEvent(NamedTuple):
+    """A gear change: ``time`` (s) is when the new gear is first output."""
+
+    time: float
+    from_gear: int
+    to_gear: int
+    reason: str  # "upshift", "downshift", "kickdown" or "standstill"
+
+
+class ShiftController(PythonBlock):
+    """Transmission controller: ``vehicleSpeed`` (m/s) and ``pedal`` (1) -> ``gear`` (Integer).
+
+    ``events`` lists every gear change of the run (``ShiftEvent``); ``state`` is the chart state.
+    """
+
+    inputs = (
+        Port("vehicleSpeed", "m/s", "vehicle speed"),
+        Port("pedal", "1", "accelerator pedal position, 0..1"),
+    )
+    feedthrough: dict[str, tuple[str, ...]] = {}
+
+    def __init__(
+        self,
+        schedule: ShiftSchedule,
+        parameters: ShiftControllerParameters | None = None,
+        name: str = "shift",
+        sample_time: float | None = None,
+    ):
+        self.parameters = parameters or ShiftControllerParameters()
+        if not 1 <= self.parameters.initial_gear <= schedule.gears:
+            raise ValueError(
+                f"{name}: initial_gear {self.parameters.initial_gear} is outside 1..{schedule.gears} "
+                f"of schedule {schedule.name!r}"
+            )
+        self.outputs = (
+            Port("gear", "1", "engaged gear, 1..n", kind="Integer", start=float(self.parameters.initial_gear)),
+        )
+        super().__init__(name)
+        self.schedule = schedule
+        self.sample_time = sample_time
+        # per state: (guard, action, target) as bound methods, so a step does no name look-ups
+        self._table = tuple(
+            tuple(
+                (getattr(self, t.guard), getattr(self, t.action) if t.action else None, STATES.index(t.target))
+                for t in TRANSITIONS
+                if t.source == state
+            )
+            for state in STATES
+        )
+        self.initialize(0.0)
+
+    # -- block interface ------------------------------------------------------------------
+
+    def initialize(self, start_time: float) -> None:
+        self.gear = self.parameters.initial_gear
+        self._state = 0
+        self.events: list[ShiftEvent] = []
+        self._time_in_state = 0.0
+        self._time_in_gear = math.inf  # no minimum-time restriction before the first shift
+        self._previous_pedal: float | None = None
+        self._previous_step_size = 0.0
+        self._pedal_rate = 0.0
+        self._kickdown_armed = True
+        self._time = start_time
+        self._step_size = 0.0
+        self.y[0] = self.gear
+
+    def step(self, time: float, step_size: float) -> None:
+        self._time, self._step_size = time, step_size
+        self._speed, self._pedal = float(self.u[0]), float(self.u[1])
+        self._update_kickdown_input()
+        for guard, action, target in self._table[self._state]:
+            if guard():
+                if action is not None:
+                    action()
+                if target != self._state:
+                    self._state, self._time_in_state = target, 0.0
+                break
+        self._time_in_state += step_size
+        self._time_in_gear += step_size
+        self._previous_pedal, self._previous_step_size = self._pedal, step_size
+        self.y[0] = self.gear
+
+    @property
+    def state(self) -> str:
+        """Current chart state: ``steady``, ``upshift_pending`` or ``downshift_pending``."""
+        return STATES[self._state]
+
+    # -- guards ---------------------------------------------------------------------------
+
+    def _standstill(self) -> bool:
+        return self._speed < self.parameters.standstill_speed and self.gear > 1
+
+    def _kickdown(self) -> bool:
+        p = self.parameters
+        if not self._kickdown_armed or self._pedal < p.kickdown_pedal or self._pedal_rate < p.kickdown_pedal_rate:
+            return False
+        return self._kickdown_gear() < self.gear
+
+    def _up_condition(self) -> bool:
+        return self._speed > self.schedule.upshift_speed(self.gear, self._pedal)
+
+    def _down_condition(self) -> bool:
+        return self._speed < self.schedule.downshift_speed(self.gear, self._pedal)
+
+    def _up_lapsed(self) -> bool:
+        return not self._up_condition()
+
+    def _down_lapsed(self) -> bool:
+        return not self._down_condition()
+
+    def _timers_done(self) -> bool:
+        p = self.parameters
+        return (
+            self._time_in_state >= p.debounce_s - _TIME_TOLERANCE
+            and self._time_in_gear >= p.min_time_in_gear_s - _TIME_TOLERANCE
+        )
+
+    # the lapsed guard is tried first, so here the condition still holds
+    _up_ready = _timers_done
+    _down_ready = _timers_done
+
+    # -- actions --------------------------------------------------------------------------
+
+    def _engage_first(self) -> None:
+        self._change_gear(1, "standstill")
+
+    def _kick_down(self) -> None:
+        self._kickdown_armed = False
+        self._change_gear(self._kickdown_gear(), "kickdown")
+
+    def _shift_up(self) -> None:
+        self._change_gear(self.gear + 1, "upshift")
+
+    def _shift_down(self) -> None:
+        self._change_gear(self.gear - 1, "downshift")
+
+    def _change_gear(self, gear: int, reason: str) -> None:
+        self.events.append(ShiftEvent(self._time + self._step_size, self.gear, gear, reason))
+        self.gear = gear
+        self._time_in_gear = 0.0
+
+    # -- helpers --------------------------------------------------------------------------
+
+    def _kickdown_gear(self) -> int:
+        """Lowest gear whose upshift line at the current pedal lies above the current speed."""
+        for gear in range(1, self.gear):
+            if self.schedule.upshift_speed(gear, self._pedal) > self._speed:
+                return gear
+        return self.gear
+
+    def _update_kickdown_input(self) -> None:
+        """Pedal rate (1/s) since the previous step; re-arm kick-down once the pedal is released."""
+        previous, h = self._previous_pedal, self._previous_step_size
+        self._pedal_rate = 0.0 if previous is None or h <= 0 else (self._pedal - previous) / h
+        if self._pedal < self.parameters.kickdown_pedal:
+            self._kickdown_armed = True
+
+    # -- documentation --------------------------------------------------------------------
+
+    @staticmethod
+    def transitions() -> tuple[Transition, ...]:
+        """The chart as data: every transition in evaluation order."""
+        return TRANSITIONS
+
+    @staticmethod
+    def mermaid() -> str:
+        """The chart as a Mermaid ``stateDiagram-v2`` (paste into Markdown to draw it)."""
+        lines = ["stateDiagram-v2", "    [*] --> steady : n = initial gear"]
+        for t in TRANSITIONS:
+            lines.append(f"    {t.source} --> {t.target} : {t.label}")
+        return "\n".join(lines)

@@ -1,0 +1,239 @@
+"""Drive cycles: a speed trace over time, the built-in regulatory cycles and a CSV loader.
+
+A cycle file is CSV with the header ``time_s,speed_kmh`` (s, km/h); inside, speeds are m/s.
+Between samples the speed is linear, so the acceleration is the slope of the segment.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+KMH = 1.0 / 3.6  #: m/s per km/h
+
+DATA_DIR = Path(__file__).parent / "data"
+
+#: canonical name -> file in ``data/``
+_FILES: dict[str, str] = {
+    "ece15_udc": "ece15_udc.csv",
+    "ece15_udc_breakpoints": "ece15_udc_breakpoints.csv",
+    "eudc": "eudc.csv",
+    "eudc_breakpoints": "eudc_breakpoints.csv",
+    "nedc": "nedc.csv",
+    "wltc_class3a": "wltc_class3a.csv",
+    "wltc_class3b": "wltc_class3b.csv",
+    "udds_ftp72": "udds_ftp72.csv",
+    "ftp75": "ftp75.csv",
+    "hwfet": "hwfet.csv",
+    "us06": "us06.csv",
+}
+
+#: alias (normalised: lower case, no ``-``, ``_``, space or ``.``) -> canonical name
+_ALIASES: dict[str, str] = {
+    "ece15": "ece15_udc",
+    "ece": "ece15_udc",
+    "udc": "ece15_udc",
+    "wltc": "wltc_class3b",
+    "wltc3b": "wltc_class3b",
+    "wltc3a": "wltc_class3a",
+    "udds": "udds_ftp72",
+    "ftp72": "udds_ftp72",
+    "la4": "udds_ftp72",
+    "hfet": "hwfet",
+}
+
+REQUIRED_COLUMNS = ("time_s", "speed_kmh")
+
+
+class CycleError(ValueError):
+    """A drive cycle name or file that cannot be used; the message says which and why."""
+
+
+@dataclass(frozen=True, eq=False)
+class DriveCycle:
+    """A reference speed trace, linear between samples and held at its end values outside.
+
+    ``time_s`` (s) is strictly increasing, ``speed_m_s`` (m/s) is non-negative.
+    """
+
+    name: str
+    time_s: np.ndarray
+    speed_m_s: np.ndarray
+
+    def __post_init__(self) -> None:
+        time = np.array(self.time_s, dtype=float)
+        speed = np.array(self.speed_m_s, dtype=float)
+        _check_arrays(time, speed, where=f"drive cycle {self.name!r}")
+        time.flags.writeable = False
+        speed.flags.writeable = False
+        object.__setattr__(self, "time_s", time)
+        object.__setattr__(self, "speed_m_s", speed)
+        slope = np.diff(speed) / np.diff(time)
+        slope.flags.writeable = False
+        object.__setattr__(self, "_slope", slope)
+
+    @property
+    def duration_s(self) -> float:
+        """End time minus start time (s)."""
+        return float(self.time_s[-1] - self.time_s[0])
+
+    @property
+    def distance_m(self) -> float:
+        """Distance of the trace (m): exact integral of the piecewise-linear speed."""
+        return float(np.trapezoid(self.speed_m_s, self.time_s))
+
+    @property
+    def speed_kmh(self) -> np.ndarray:
+        """Speed samples in km/h, for printing and plotting."""
+        return self.speed_m_s / KMH
+
+    def speed_at(self, t: float | np.ndarray) -> float | np.ndarray:
+        """Reference speed (m/s) at time ``t`` (s), linear between samples."""
+        result = np.interp(t, self.time_s, self.speed_m_s)
+        return float(result) if np.ndim(result) == 0 else result
+
+    def acceleration_at(self, t: float | np.ndarray) -> float | np.ndarray:
+        """Reference acceleration (m/s2): slope of the segment starting at or before ``t``.
+
+        Right-continuous, so at a sample time it is the slope of the segment about to be
+        driven; zero before the start and from the last sample on.
+        """
+        t_arr = np.asarray(t, dtype=float)
+        index = np.searchsorted(self.time_s, t_arr, side="right") - 1
+        inside = (index >= 0) & (index < len(self._slope))
+        result = np.where(inside, self._slope[np.clip(index, 0, len(self._slope) - 1)], 0.0)
+        return float(result) if result.ndim == 0 else result
+
+    def __repr__(self) -> str:
+        return (
+            f"DriveCycle({self.name!r}, {len(self.time_s)} samples, "
+            f"{self.duration_s:g} s, {self.distance_m / 1000:.4f} km)"
+        )
+
+
+def list_cycles() -> list[str]:
+    """Names of the built-in cycles, as accepted by ``load_cycle``."""
+    return list(_FILES)
+
+
+def load_cycle(name_or_path: str | Path) -> DriveCycle:
+    """Load a built-in cycle by name (case-insensitive, aliases allowed) or a user CSV file.
+
+    Names: ``ECE-15``/``ECE``/``UDC``, ``EUDC``, ``NEDC``, ``WLTC-3b``/``WLTC``, ``WLTC-3a``,
+    ``UDDS``/``FTP-72``, ``FTP-75``, ``HWFET``, ``US06`` and the file stems of ``list_cycles()``.
+    Anything that looks like a path (has a suffix or a directory part, or exists) is read as
+    CSV with columns ``time_s`` (s) and ``speed_kmh`` (km/h).
+    """
+    if isinstance(name_or_path, Path) or _looks_like_path(str(name_or_path)):
+        path = Path(name_or_path)
+        return read_cycle_csv(path, name=path.stem)
+    canonical = _canonical_name(str(name_or_path))
+    return read_cycle_csv(DATA_DIR / _FILES[canonical], name=canonical)
+
+
+def read_cycle_csv(path: Path, name: str | None = None) -> DriveCycle:
+    """Read and check a ``time_s,speed_kmh`` CSV file; raises ``CycleError`` naming file and line."""
+    path = Path(path)
+    if not path.is_file():
+        raise CycleError(
+            f"{path}: drive cycle file not found; give an existing CSV file with columns "
+            f"time_s,speed_kmh or one of the built-in names {', '.join(list_cycles())}"
+        )
+    with path.open(newline="", encoding="utf-8-sig") as stream:
+        rows = list(csv.reader(stream))
+    time, speed_kmh, lines = _parse_rows(rows, path)
+    _check_arrays(time, speed_kmh, where=str(path), lines=lines, speed_unit="km/h")
+    return DriveCycle(name or path.stem, time, speed_kmh * KMH)
+
+
+def _looks_like_path(text: str) -> bool:
+    return Path(text).suffix != "" or "/" in text or "\\" in text or Path(text).exists()
+
+
+def _normalise(name: str) -> str:
+    return "".join(ch for ch in name.strip().lower() if ch not in "-_ .")
+
+
+def _canonical_name(name: str) -> str:
+    key = _normalise(name)
+    for canonical in _FILES:
+        if _normalise(canonical) == key:
+            return canonical
+    if key in _ALIASES:
+        return _ALIASES[key]
+    raise CycleError(
+        f"unknown drive cycle {name!r}; built-in cycles are {', '.join(list_cycles())} "
+        f"(aliases ECE-15, ECE, UDC, EUDC, NEDC, WLTC, WLTC-3a, WLTC-3b, UDDS, FTP-72, FTP-75, "
+        f"HWFET, US06), or give the path of a CSV file with columns time_s,speed_kmh"
+    )
+
+
+def _parse_rows(rows: list[list[str]], path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return time (s), speed (km/h) and the file line of each sample."""
+    if not rows:
+        raise CycleError(f"{path}: file is empty; expected a header line 'time_s,speed_kmh'")
+    header = [cell.strip() for cell in rows[0]]
+    missing = [col for col in REQUIRED_COLUMNS if col not in header]
+    if missing:
+        raise CycleError(
+            f"{path}, line 1: missing column(s) {', '.join(missing)}; the header must name "
+            f"time_s (s) and speed_kmh (km/h), found {','.join(header) or '(nothing)'}"
+        )
+    columns = [header.index(col) for col in REQUIRED_COLUMNS]
+    samples: list[tuple[float, float]] = []
+    lines: list[int] = []
+    for line, row in enumerate(rows[1:], start=2):
+        if not any(cell.strip() for cell in row):
+            continue  # blank line
+        values = []
+        for col_name, col in zip(REQUIRED_COLUMNS, columns):
+            if col >= len(row) or not row[col].strip():
+                raise CycleError(f"{path}, line {line}: {col_name} is missing")
+            text = row[col].strip()
+            try:
+                value = float(text)
+            except ValueError:
+                raise CycleError(f"{path}, line {line}: {col_name} is not a number: {text!r}") from None
+            if not math.isfinite(value):
+                raise CycleError(f"{path}, line {line}: {col_name} is not finite: {text!r}")
+            values.append(value)
+        samples.append((values[0], values[1]))
+        lines.append(line)
+    data = np.array(samples, dtype=float).reshape(-1, 2)
+    return data[:, 0], data[:, 1], np.array(lines, dtype=int)
+
+
+def _check_arrays(
+    time: np.ndarray,
+    speed: np.ndarray,
+    where: str,
+    lines: np.ndarray | None = None,
+    speed_unit: str = "m/s",
+) -> None:
+    """Check a trace; ``lines`` (file line of each sample) makes messages point into the file."""
+
+    def at(i: int) -> str:
+        return f"{where}, line {lines[i]}" if lines is not None else f"{where}, sample {i}"
+
+    if time.ndim != 1 or time.shape != speed.shape:
+        raise CycleError(f"{where}: time and speed must be 1-D arrays of equal length")
+    if len(time) < 2:
+        raise CycleError(f"{where}: a drive cycle needs at least 2 rows of data, found {len(time)}")
+    for label, values in (("time", time), ("speed", speed)):
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise CycleError(f"{at(int(bad[0]))}: {label} is not finite")
+    bad = np.flatnonzero(np.diff(time) <= 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise CycleError(
+            f"{at(i)}: time must be strictly increasing, but {time[i]:g} s follows {time[i - 1]:g} s"
+        )
+    bad = np.flatnonzero(speed < 0)
+    if bad.size:
+        i = int(bad[0])
+        raise CycleError(f"{at(i)}: speed must not be negative, found {speed[i]:g} {speed_unit}")

@@ -1,0 +1,50 @@
+"""The ``cycle`` block: plays a drive cycle into the system as reference signals."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from orchestrator.component import Port, PythonBlock
+from orchestrator.cycles.cycle import DriveCycle
+
+
+class CycleSource(PythonBlock):
+    """Reference speed, acceleration and look-ahead speed of a drive cycle; no inputs.
+
+    After ``step(t, h)`` the outputs are the cycle's values at ``t + h``. ``speedAhead`` is the
+    reference speed ``lookahead_s`` later, for drivers that anticipate (a human looks ahead).
+    """
+
+    inputs = ()
+    outputs = (
+        Port("speed", "m/s", "reference vehicle speed"),
+        Port("acceleration", "m/s2", "reference acceleration (slope of the current segment)"),
+        Port("speedAhead", "m/s", "reference speed a look-ahead time later"),
+    )
+    feedthrough: dict[str, tuple[str, ...]] = {}
+
+    def __init__(
+        self,
+        cycle: DriveCycle,
+        lookahead_s: float = 1.0,
+        name: str = "cycle",
+        sample_time: float | None = None,
+    ):
+        if not (np.isfinite(lookahead_s) and lookahead_s >= 0):
+            raise ValueError(f"{name}: lookahead_s must be a finite number >= 0 s, got {lookahead_s!r}")
+        super().__init__(name)
+        self.cycle = cycle
+        self.lookahead_s = float(lookahead_s)
+        self.sample_time = sample_time
+
+    def initialize(self, start_time: float) -> None:
+        self._write_outputs(start_time)
+
+    def step(self, time: float, step_size: float) -> None:
+        self._write_outputs(time + step_size)
+
+    def _write_outputs(self, t: float) -> None:
+        cycle = self.cycle
+        self.y[0] = cycle.speed_at(t)
+        self.y[1] = cycle.acceleration_at(t)
+        self.y[2] = cycle.speed_at(t + self.lookahead_s)

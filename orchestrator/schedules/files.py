@@ -1,0 +1,164 @@
+"""Shift schedule files (TOML, speeds in km/h and pedal in %): reader, writer, built-in names.
+
+Format (documented in ``docs/schedules.md``)::
+
+    name = "default"
+    description = "..."
+    pedal_pct = [0, 20, 40, 60, 80, 100]
+    [[shift]]
+    gears = [1, 2]
+    upshift_kmh = [...]      # one value per pedal breakpoint
+    downshift_kmh = [...]
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.schedules.schedule import KMH, ScheduleError, ShiftSchedule, check_schedule, check_speed_ranges
+
+DATA_DIR = Path(__file__).parent / "data"
+
+#: built-in schedule name -> file in ``data/``
+BUILT_IN: dict[str, str] = {
+    "default": "paper_default.toml",
+    "paper_default": "paper_default.toml",
+}
+
+_TOP_KEYS = {"name", "description", "pedal_pct", "shift"}
+_SHIFT_KEYS = {"gears", "upshift_kmh", "downshift_kmh"}
+
+
+def list_schedules() -> list[str]:
+    """Names of the built-in schedules, as accepted by ``load_schedule``."""
+    return list(BUILT_IN)
+
+
+def load_schedule(name_or_path: str | Path, max_speed_per_gear=None) -> ShiftSchedule:
+    """Load a built-in schedule by name (``default``) or a TOML file.
+
+    With ``max_speed_per_gear`` (m/s, one per gear: vehicle speed at the engine's maximum speed
+    in that gear) the lines are also checked against the gears' speed ranges.
+    """
+    text = str(name_or_path)
+    if not isinstance(name_or_path, Path) and text.strip().lower() in BUILT_IN:
+        path = DATA_DIR / BUILT_IN[text.strip().lower()]
+    else:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise ScheduleError(
+                f"{path}: shift schedule file not found; give a TOML file or one of the built-in "
+                f"names {', '.join(list_schedules())}"
+            )
+    return read_schedule(path, max_speed_per_gear)
+
+
+def read_schedule(path: str | Path, max_speed_per_gear=None) -> ShiftSchedule:
+    """Read and check a schedule TOML file; every error names the file (and the gear pair)."""
+    path = Path(path)
+    try:
+        with path.open("rb") as stream:
+            data = tomllib.load(stream)
+    except FileNotFoundError:
+        raise ScheduleError(f"{path}: shift schedule file not found") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ScheduleError(f"{path}: not valid TOML: {error}") from None
+    where = str(path)
+    unknown = sorted(set(data) - _TOP_KEYS)
+    if unknown:
+        raise ScheduleError(f"{where}: unknown key(s) {', '.join(unknown)}; expected {', '.join(sorted(_TOP_KEYS))}")
+    name = data.get("name", path.stem)
+    description = data.get("description", "")
+    if not isinstance(name, str) or not isinstance(description, str):
+        raise ScheduleError(f"{where}: name and description must be strings")
+    if "pedal_pct" not in data:
+        raise ScheduleError(f"{where}: missing pedal_pct (pedal breakpoints in %, e.g. [0, 50, 100])")
+    pedal_pct = _numbers(data["pedal_pct"], f"{where}: pedal_pct")
+    shifts = data.get("shift")
+    if not isinstance(shifts, list) or not shifts:
+        raise ScheduleError(f"{where}: no [[shift]] tables; give one per gear pair, gears = [1, 2], [2, 3], ...")
+    upshift, downshift = [], []
+    for index, table in enumerate(shifts):
+        if not isinstance(table, dict):
+            raise ScheduleError(f"{where}: [[shift]] number {index + 1} is not a table")
+        expected = [index + 1, index + 2]
+        gears = table.get("gears")
+        label = f"{where}: shift {gears[0]}-{gears[1]}" if _is_pair(gears) else f"{where}: [[shift]] number {index + 1}"
+        if gears != expected:
+            raise ScheduleError(
+                f"{label}: gears must be {expected} here; the [[shift]] tables must list the gear pairs "
+                f"1-2, 2-3, ... in order, got gears = {gears!r}"
+            )
+        unknown = sorted(set(table) - _SHIFT_KEYS)
+        if unknown:
+            raise ScheduleError(f"{label}: unknown key(s) {', '.join(unknown)}; expected {', '.join(sorted(_SHIFT_KEYS))}")
+        for key in ("upshift_kmh", "downshift_kmh"):
+            if key not in table:
+                raise ScheduleError(f"{label}: missing {key} (one speed in km/h per pedal breakpoint)")
+        upshift.append(_numbers(table["upshift_kmh"], f"{label}: upshift_kmh"))
+        downshift.append(_numbers(table["downshift_kmh"], f"{label}: downshift_kmh"))
+    for label, lines in (("upshift_kmh", upshift), ("downshift_kmh", downshift)):
+        for i, line in enumerate(lines):
+            if len(line) != len(pedal_pct):
+                raise ScheduleError(
+                    f"{where}: shift {i + 1}-{i + 2}: {label} has {len(line)} values but pedal_pct has "
+                    f"{len(pedal_pct)}"
+                )
+    pedal = np.array(pedal_pct) / 100.0
+    up = np.array(upshift) * KMH
+    down = np.array(downshift) * KMH
+    check_schedule(pedal, up, down, where)
+    if max_speed_per_gear is not None:
+        check_speed_ranges(up, down, pedal, max_speed_per_gear, where)
+    return ShiftSchedule(name, pedal, up, down, description)
+
+
+def write_schedule(schedule: ShiftSchedule, path: str | Path) -> Path:
+    """Write ``schedule`` as TOML (km/h, %), values rounded to 1e-9; ``read_schedule`` reads it back."""
+    path = Path(path)
+    lines = [
+        f"name = {_string(schedule.name)}",
+        f"description = {_string(schedule.description)}",
+        f"pedal_pct = {_array(schedule.pedal * 100)}",
+    ]
+    for i in range(schedule.gears - 1):
+        lines += [
+            "",
+            "[[shift]]",
+            f"gears = [{i + 1}, {i + 2}]",
+            f"upshift_kmh = {_array(schedule.upshift[i] / KMH)}",
+            f"downshift_kmh = {_array(schedule.downshift[i] / KMH)}",
+        ]
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    temporary.replace(path)
+    return path
+
+
+def _is_pair(value) -> bool:
+    return isinstance(value, list) and len(value) == 2 and all(isinstance(v, int) for v in value)
+
+
+def _numbers(value, label: str) -> list[float]:
+    if not isinstance(value, list) or not value:
+        raise ScheduleError(f"{label} must be a non-empty list of numbers")
+    for item in value:
+        if isinstance(item, bool) or not isinstance(item, (int, float)):
+            raise ScheduleError(f"{label} must hold numbers only, found {item!r}")
+        if not math.isfinite(item):
+            raise ScheduleError(f"{label} must hold finite numbers, found {item!r}")
+    return [float(item) for item in value]
+
+
+def _string(text: str) -> str:
+    # JSON string escapes are valid TOML basic-string escapes
+    return json.dumps(text, ensure_ascii=False)
+
+
+def _array(values: np.ndarray) -> str:
+    return "[" + ", ".join(repr(round(float(v), 9)) for v in values) + "]"

@@ -1,0 +1,234 @@
+"""Shift controller state machine: debounce, minimum time in gear, kick-down, standstill, hunting."""
+
+import numpy as np
+import pytest
+
+from orchestrator.analysis.metrics import hunting_events
+from orchestrator.control import ShiftController, ShiftControllerParameters
+from orchestrator.control.shift_controller import TRANSITIONS
+from orchestrator.schedules import ShiftSchedule, load_schedule
+
+KMH = 1 / 3.6
+
+
+def three_gears(buffer=0.4):
+    """Constant lines: 1->2 at 10 m/s, 2->3 at 20 m/s; downshifts (1 - buffer) times those."""
+    up = np.array([[10.0, 10.0], [20.0, 20.0]])
+    return ShiftSchedule("three", [0.0, 1.0], up, (1 - buffer) * up)
+
+
+def run(controller, speeds, pedals, h, t0=0.0):
+    """Step the controller; returns the gear output at t0 + (k + 1) h for input sample k."""
+    controller.initialize(t0)
+    gears = []
+    for k, (v, p) in enumerate(zip(speeds, pedals)):
+        controller.set_inputs(np.array([v, p]))
+        controller.step(t0 + k * h, h)
+        gears.append(controller.get_outputs()[0])
+    return np.array(gears)
+
+
+def test_ports_feedthrough_and_defaults():
+    c = ShiftController(three_gears())
+    assert c.name == "shift"
+    assert c.input_names() == ["vehicleSpeed", "pedal"]
+    assert c.output_names() == ["gear"]
+    assert c.outputs[0].kind == "Integer"
+    assert c.feedthrough == {}
+    assert c.sample_time is None and ShiftController(three_gears(), sample_time=0.04).sample_time == 0.04
+    p = c.parameters
+    assert (p.debounce_s, p.min_time_in_gear_s, p.kickdown_pedal) == (0.08, 1.0, 0.9)
+    assert c.get_outputs()[0] == 1 and c.state == "steady"
+
+
+def test_condition_shorter_than_debounce_does_not_shift():
+    h = 0.01
+    speeds = np.full(300, 8.0)
+    speeds[100:107] = 11.0  # above the 1->2 line for 7 samples = 0.07 s < 0.08 s
+    c = ShiftController(three_gears())
+    gears = run(c, speeds, np.zeros(300), h)
+    assert np.all(gears == 1) and c.events == []
+    assert c.state == "steady"
+
+
+def test_condition_longer_than_debounce_shifts_once_at_the_right_time():
+    h = 0.01
+    speeds = np.full(300, 8.0)
+    speeds[100:130] = 11.0  # above the line from t = 1.00 s to 1.29 s
+    c = ShiftController(three_gears())
+    gears = run(c, speeds, np.zeros(300), h)
+    # held at 1.00 .. 1.08 s (0.08 s) -> fires in the step at 1.08 s -> new gear output at 1.09 s
+    assert len(c.events) == 1
+    event = c.events[0]
+    assert (event.from_gear, event.to_gear, event.reason) == (1, 2, "upshift")
+    assert event.time == pytest.approx(1.09)
+    first = int(np.flatnonzero(gears == 2)[0])
+    assert (first + 1) * h == pytest.approx(1.09)  # output index k is time (k + 1) h
+    assert np.all(gears[first:] == 2)  # 8 m/s is above the 2->1 line (6 m/s): stays
+
+
+def test_chart_tick_of_40_ms_is_twait_two_ticks():
+    h = 0.04
+    speeds = np.full(50, 8.0)
+    speeds[10:] = 11.0  # condition from t = 0.40 s
+    c = ShiftController(three_gears())
+    run(c, speeds, np.zeros(50), h)
+    # seen at 0.40, 0.44, 0.48 -> shift in the step at 0.48 s, new gear at 0.52 s
+    assert c.events[0].time == pytest.approx(0.52)
+
+
+def test_debounce_counts_time_not_ticks_with_uneven_steps():
+    c = ShiftController(three_gears())
+    c.initialize(0.0)
+    t = 0.0
+    for h in (0.03, 0.03, 0.01, 0.05):  # condition held 0, 0.03, 0.06, 0.07 s at these steps
+        c.set_inputs(np.array([11.0, 0.0]))
+        c.step(t, h)
+        t += h
+        assert c.get_outputs()[0] == 1
+    c.set_inputs(np.array([11.0, 0.0]))  # held 0.12 s >= 0.08 s at t = 0.12
+    c.step(t, 0.02)
+    assert c.get_outputs()[0] == 2
+    assert c.events[0].time == pytest.approx(0.14)
+
+
+def test_minimum_time_in_gear_delays_the_next_shift():
+    h = 0.01
+    speeds = np.full(400, 11.0)  # upshift 1->2 fires at step 0.08 s, new gear at 0.09 s
+    speeds[10:] = 25.0  # right after: above the 2->3 line, condition long held
+    c = ShiftController(three_gears())
+    gears = run(c, speeds, np.zeros(400), h)
+    assert [e.to_gear for e in c.events] == [2, 3]
+    # 2nd gear is kept exactly the minimum time in gear, 1.0 s
+    assert c.events[1].time - c.events[0].time == pytest.approx(1.0)
+    assert np.count_nonzero(gears == 2) * h == pytest.approx(1.0)
+
+
+def test_cancelled_when_the_condition_lapses_and_one_gear_at_a_time():
+    h = 0.01
+    c = ShiftController(three_gears(), ShiftControllerParameters(min_time_in_gear_s=0.0))
+    speeds = np.full(100, 30.0)  # above both upshift lines: 1 -> 2 -> 3, never 1 -> 3
+    gears = run(c, speeds, np.zeros(100), h)
+    assert [(e.from_gear, e.to_gear) for e in c.events] == [(1, 2), (2, 3)]
+    assert set(np.diff(gears)) <= {0.0, 1.0}
+    c.initialize(0.0)
+    c.set_inputs(np.array([11.0, 0.0]))
+    c.step(0.0, h)
+    assert c.state == "upshift_pending"
+    c.set_inputs(np.array([9.0, 0.0]))
+    c.step(h, h)
+    assert c.state == "steady" and c.events == []
+
+
+def test_standstill_engages_first_gear_at_once():
+    params = ShiftControllerParameters(initial_gear=3, min_time_in_gear_s=100.0, debounce_s=10.0)
+    c = ShiftController(three_gears(), params)
+    gears = run(c, [15.0, 15.0, 0.2, 0.2], [0.0] * 4, 0.01)
+    assert list(gears) == [3, 3, 1, 1]
+    assert c.events[0].reason == "standstill" and (c.events[0].from_gear, c.events[0].to_gear) == (3, 1)
+
+
+def default_in_fourth():
+    schedule = load_schedule("default")
+    return schedule, ShiftController(schedule, ShiftControllerParameters(initial_gear=4))
+
+
+def test_kickdown_skips_gears_debounce_and_minimum_time():
+    # default schedule at 100 % pedal: 1->2 at 38.73 km/h, 2->3 at 50.67 km/h (from the TOML file)
+    schedule, c = default_in_fourth()
+    v = 40 * KMH  # 4th gear at 20 % pedal: downshift 4->3 at 22.83, upshift 4->5 at 53.51 km/h
+    pedals = [0.2] * 10 + [1.0] * 5
+    gears = run(c, [v] * 15, pedals, 0.01)
+    assert list(gears[:10]) == [4] * 10
+    # pedal 0.2 -> 1.0 within 0.01 s: 80 /s; lowest gear with its upshift line above 40 km/h is 2nd
+    assert gears[10] == 2 and np.all(gears[10:] == 2)
+    assert [(e.from_gear, e.to_gear, e.reason) for e in c.events] == [(4, 2, "kickdown")]
+    assert c.events[0].time == pytest.approx(0.11)
+
+
+def test_slow_pedal_increase_is_no_kickdown():
+    schedule, c = default_in_fourth()
+    v = 40 * KMH
+    h = 0.01
+    pedals = np.clip(0.2 + 0.5 * np.arange(400) * h, 0, 1)  # 0.5 /s: slower than 2 /s
+    gears = run(c, [v] * 400, pedals, h)
+    # 4->3 downshift line reaches 40 km/h at pedal ~0.75; 3->2 (30.4 km/h at full pedal) never
+    assert [(e.from_gear, e.to_gear, e.reason) for e in c.events] == [(4, 3, "downshift")]
+    assert gears[-1] == 3
+
+
+def test_kickdown_rearms_only_after_pedal_release():
+    schedule, c = default_in_fourth()
+    v = 40 * KMH
+    c.initialize(0.0)
+    sequence = [0.2, 1.0, 1.0, 0.95, 1.0]  # 0.95 -> 1.0 is fast, but the pedal was never released
+    for k, p in enumerate(sequence):
+        c.set_inputs(np.array([v, p]))
+        c.step(k * 0.01, 0.01)
+    assert [e.reason for e in c.events] == ["kickdown"]
+
+
+def test_no_hunting_on_speed_dithering_inside_the_buffer_zone():
+    schedule = load_schedule("default")
+    up = schedule.upshift_speed(1, 0.2)  # 18.76 km/h at 20 % pedal; 2->1 at 11.26 km/h
+    h = 0.01
+    t = np.arange(0, 30, h)
+    speeds = up + 0.5 * KMH * np.sign(np.sin(2 * np.pi * t))  # +-0.5 km/h square wave, 1 Hz
+    c = ShiftController(schedule)
+    gears = run(c, speeds, np.full(len(t), 0.2), h)
+    assert [(e.from_gear, e.to_gear) for e in c.events] == [(1, 2)]
+    assert hunting_events(t + h, gears) == 0
+
+
+def test_without_buffer_and_timers_the_same_dither_hunts():
+    # control experiment: the test above is meaningful because a zero-gap schedule does hunt
+    up = 10.0
+    schedule = ShiftSchedule("narrow", [0.0, 1.0], [[up, up]], [[up - 0.01, up - 0.01]])
+    params = ShiftControllerParameters(debounce_s=0.0, min_time_in_gear_s=0.0)
+    h = 0.01
+    t = np.arange(0, 10, h)
+    speeds = up + 0.1 * np.sign(np.sin(2 * np.pi * t))
+    c = ShiftController(schedule, params)
+    gears = run(c, speeds, np.zeros(len(t)), h)
+    assert hunting_events(t + h, gears) > 10
+
+
+def test_events_match_the_gear_trace():
+    schedule = load_schedule("default")
+    h = 0.02
+    t = np.arange(0, 60, h)
+    speeds = np.interp(t, [0, 20, 40, 60], [0, 25, 25, 0])  # 0 -> 90 km/h -> 0
+    c = ShiftController(schedule)
+    gears = run(c, speeds, np.full(len(t), 0.3), h)
+    changes = np.flatnonzero(np.diff(np.concatenate([[1], gears])) != 0)
+    assert [e.time for e in c.events] == pytest.approx(list((changes + 1) * h))
+    assert max(gears) == 5 and gears[-1] == 1
+
+
+def test_mermaid_lists_every_transition():
+    text = ShiftController.mermaid()
+    lines = text.splitlines()
+    assert lines[0] == "stateDiagram-v2"
+    assert "[*] --> steady" in text
+    for transition in TRANSITIONS:
+        assert f"    {transition.source} --> {transition.target} : {transition.label}" in lines
+    assert len(lines) == len(TRANSITIONS) + 2
+    for state in ("steady", "upshift_pending", "downshift_pending"):
+        assert state in text
+    assert ShiftController.transitions() == TRANSITIONS
+
+
+def test_transition_table_refers_to_existing_guards_and_actions():
+    c = ShiftController(three_gears())
+    for transition in TRANSITIONS:
+        assert callable(getattr(c, transition.guard))
+        assert transition.action is None or callable(getattr(c, transition.action))
+
+
+def test_bad_parameters():
+    with pytest.raises(ValueError, match="initial_gear 7"):
+        ShiftController(three_gears(), ShiftControllerParameters(initial_gear=7))
+    with pytest.raises(ValueError, match="debounce_s"):
+        ShiftControllerParameters(debounce_s=-1.0)
+    with pytest.raises(ValueError, match="kickdown_pedal"):
+        ShiftControllerParameters(kickdown_pedal=1.5)
