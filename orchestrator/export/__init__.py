@@ -1,0 +1,29 @@
+"""Modelica -> FMU export: the tool that writes fmus/.
+
+``export_fmus`` turns each plant block of ``modelica/Driveline`` into an FMI 2.0
+co-simulation FMU. Needs the ``export`` extra (pymoca, CasADi) and gcc.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+PACKAGE_DIR = PROJECT_ROOT / "modelica" / "Driveline"
+FMU_DIR = PROJECT_ROOT / "fmus"
+BLOCKS = ("Engine", "TorqueConverter", "Vehicle")
+
+
+def export_fmus(out_dir: Path = FMU_DIR, package_dir: Path = PACKAGE_DIR,
+                blocks: tuple[str, ...] = BLOCKS) -> list[Path]:
+    """Export one FMU per block into ``out_dir``; return their paths."""
+    from orchestrator.export.fmu import build_fmu, source_checksum
+    from orchestrator.export.modelica import load_explicit_model
+
+    checksum = source_checksum(package_dir)
+    paths = []
+    for block in blocks:
+        model = load_explicit_model(str(package_dir), block)
+        paths.append(build_fmu(model, Path(out_dir) / f"{block}.fmu", checksum,
+                               f"{package_dir.name}.{block}"))
+    return paths

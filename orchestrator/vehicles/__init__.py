@@ -1,0 +1,208 @@
+"""Vehicle specifications: one TOML file holds every number of a vehicle.
+
+``load_vehicle`` reads and checks a spec; ``plant_parameters`` turns it into the
+parameter values of the Engine, TorqueConverter and Vehicle FMUs (SI units, tables
+padded to the FMUs' fixed sizes, see docs/model.md "Table sizes").
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.tables import pad_table
+
+RPM = np.pi / 30.0  # rad/s per rpm
+HERE = Path(__file__).parent
+
+#: Fixed table sizes of the FMUs; must equal the constants in modelica/Driveline/package.mo.
+MAX_PEDAL_POINTS = 11
+MAX_SPEED_POINTS = 16
+MAX_FUEL_TORQUE_POINTS = 14
+MAX_SPEED_RATIO_POINTS = 24
+MAX_GEARS = 8
+
+
+class VehicleSpecError(ValueError):
+    """A vehicle file that cannot be used, with the file and key named."""
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """A vehicle as read from its TOML file (``data``), with its origin."""
+
+    name: str
+    path: Path
+    data: dict
+
+    def get(self, dotted_key: str):
+        """The value at ``section.key``; a clear error if it is missing."""
+        node = self.data
+        for part in dotted_key.split("."):
+            if not isinstance(node, dict) or part not in node:
+                raise VehicleSpecError(f"{self.path}: missing key '{dotted_key}'")
+            node = node[part]
+        return node
+
+    @property
+    def gear_ratios(self) -> np.ndarray:
+        return np.asarray(self.get("gearbox.ratios"), dtype=float)
+
+    @property
+    def fuel_density_kg_per_l(self) -> float:
+        return float(self.get("fuel.density_kg_per_l"))
+
+
+def list_vehicles() -> list[str]:
+    return sorted(path.stem for path in HERE.glob("*.toml"))
+
+
+def load_vehicle(name_or_path: str | Path) -> VehicleSpec:
+    """Load a shipped vehicle by name (``paper``) or any vehicle TOML file by path."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = HERE / f"{name_or_path}.toml"
+        if not path.exists():
+            raise VehicleSpecError(
+                f"unknown vehicle '{name_or_path}'; shipped vehicles: {', '.join(list_vehicles())}"
+            )
+    try:
+        with open(path, "rb") as file:
+            data = tomllib.load(file)
+    except FileNotFoundError:
+        raise VehicleSpecError(f"{path}: vehicle file not found") from None
+    except tomllib.TOMLDecodeError as error:
+        raise VehicleSpecError(f"{path}: not valid TOML: {error}") from None
+    spec = VehicleSpec(name=str(data.get("name", path.stem)), path=path, data=data)
+    plant_parameters(spec)  # checks every value the FMUs will get
+    return spec
+
+
+def plant_parameters(spec: VehicleSpec) -> dict[str, dict[str, float]]:
+    """FMU parameter values per plant component (``engine``, ``converter``, ``vehicle``)."""
+    return {
+        "engine": _engine_parameters(spec),
+        "converter": _converter_parameters(spec),
+        "vehicle": _vehicle_parameters(spec),
+    }
+
+
+def _table(spec: VehicleSpec, key: str, size: int | tuple[int, ...], scale=1.0) -> np.ndarray:
+    values = np.asarray(spec.get(key), dtype=float) * scale
+    if not np.all(np.isfinite(values)):
+        raise VehicleSpecError(f"{spec.path}: '{key}' holds a value that is not finite")
+    shape = (size,) if isinstance(size, int) else size
+    if values.ndim != len(shape):
+        raise VehicleSpecError(f"{spec.path}: '{key}' must have {len(shape)} dimension(s)")
+    return values
+
+
+def _breakpoints(spec: VehicleSpec, key: str, limit: int, scale=1.0) -> np.ndarray:
+    points = _table(spec, key, limit, scale)
+    if len(points) < 2 or np.any(np.diff(points) <= 0):
+        raise VehicleSpecError(
+            f"{spec.path}: breakpoints '{key}' must be at least 2 strictly increasing values"
+        )
+    if len(points) > limit:
+        raise VehicleSpecError(
+            f"{spec.path}: '{key}' has {len(points)} breakpoints; the FMUs hold at most {limit}"
+        )
+    return points
+
+
+def _padded(spec, section, axes, values_key, value_scale=1.0) -> dict[str, np.ndarray]:
+    """Breakpoints and values of one table, padded to the FMU sizes (see pad_table)."""
+    grids = [_breakpoints(spec, f"{section}.{key}", limit, scale) for key, limit, scale in axes]
+    values = _table(spec, f"{section}.{values_key}", tuple(len(g) for g in grids), value_scale)
+    if values.shape != tuple(len(g) for g in grids):
+        raise VehicleSpecError(
+            f"{spec.path}: '{section}.{values_key}' has shape {values.shape}, "
+            f"breakpoints give {tuple(len(g) for g in grids)}"
+        )
+    extrapolate = bool(spec.get(f"{section}.extrapolate"))
+    padded_grids, padded_values = pad_table(grids, values, [limit for _, limit, _ in axes], extrapolate)
+    return {"grids": padded_grids, "values": padded_values, "extrapolate": extrapolate}
+
+
+def _flatten(name: str, values: np.ndarray) -> dict[str, float]:
+    """FMU scalar names of an array parameter: ``name[i]`` or ``name[i,j]`` (1-based)."""
+    return {
+        f"{name}[{','.join(str(i + 1) for i in index)}]": float(value)
+        for index, value in np.ndenumerate(values)
+    }
+
+
+def _engine_parameters(spec: VehicleSpec) -> dict[str, float]:
+    torque = _padded(spec, "engine.torque_map",
+                     [("pedal", MAX_PEDAL_POINTS, 1.0), ("speed_rpm", MAX_SPEED_POINTS, RPM)],
+                     "torque_Nm")
+    fuel = _padded(spec, "engine.fuel_map",
+                   [("speed_rpm", MAX_SPEED_POINTS, RPM), ("torque_Nm", MAX_FUEL_TORQUE_POINTS, 1.0)],
+                   "fuel_rate_g_per_s", 1e-3)
+    get = spec.get
+    return {
+        "inertia": float(get("engine.inertia_kg_m2")),
+        "impellerInertia": float(get("engine.impeller_inertia_kg_m2")),
+        "initialSpeed": float(get("engine.initial_speed_rpm")) * RPM,
+        "idleSpeed": float(get("engine.idle_speed_rpm")) * RPM,
+        "idleGovernorGain": float(get("engine.idle_governor_gain_per_rpm")) / RPM,
+        "revLimit": float(get("engine.rev_limit_rpm")) * RPM,
+        "revLimitBand": float(get("engine.rev_limit_band_rpm")) * RPM,
+        "speedMin": float(get("engine.speed_min_rpm")) * RPM,
+        "speedMax": float(get("engine.speed_max_rpm")) * RPM,
+        **_flatten("torqueMapPedal", torque["grids"][0]),
+        **_flatten("torqueMapSpeed", torque["grids"][1]),
+        **_flatten("torqueMap", torque["values"]),
+        "torqueMapExtrapolate": float(torque["extrapolate"]),
+        **_flatten("fuelMapSpeed", fuel["grids"][0]),
+        **_flatten("fuelMapTorque", fuel["grids"][1]),
+        **_flatten("fuelMap", fuel["values"]),
+        "fuelMapExtrapolate": float(fuel["extrapolate"]),
+    }
+
+
+def _converter_parameters(spec: VehicleSpec) -> dict[str, float]:
+    axes = [("speed_ratio", MAX_SPEED_RATIO_POINTS, 1.0)]
+    k_factor = _padded(spec, "torque_converter", axes, "k_factor_rad_s_per_sqrt_Nm")
+    torque_ratio = _padded(spec, "torque_converter", axes, "torque_ratio")
+    return {
+        **_flatten("speedRatioTable", k_factor["grids"][0]),
+        **_flatten("kFactorTable", k_factor["values"]),
+        **_flatten("torqueRatioTable", torque_ratio["values"]),
+        "tableExtrapolate": float(k_factor["extrapolate"]),
+        "couplingPoint": float(bool(spec.get("torque_converter.coupling_point"))),
+        "couplingStart": float(spec.get("torque_converter.coupling_start")),
+    }
+
+
+def _vehicle_parameters(spec: VehicleSpec) -> dict[str, float]:
+    ratios = spec.gear_ratios
+    if not 1 <= len(ratios) <= MAX_GEARS or np.any(ratios <= 0):
+        raise VehicleSpecError(
+            f"{spec.path}: 'gearbox.ratios' must hold 1 to {MAX_GEARS} positive ratios"
+        )
+    padded_ratios = np.concatenate([ratios, np.full(MAX_GEARS - len(ratios), ratios[-1])])
+    get = spec.get
+    return {
+        "numberOfGears": float(len(ratios)),
+        **_flatten("gearRatios", padded_ratios),
+        "gearboxEfficiency": float(get("gearbox.efficiency")),
+        "inputInertia": float(get("gearbox.input_inertia_kg_m2")),
+        "finalDriveRatio": float(get("final_drive.ratio")),
+        "finalDriveEfficiency": float(get("final_drive.efficiency")),
+        "mass": float(get("body.mass_kg")),
+        "wheelRadius": float(get("body.wheel_radius_m")),
+        "wheelInertia": float(get("body.wheel_inertia_kg_m2")),
+        "frontalArea": float(get("body.frontal_area_m2")),
+        "dragCoefficient": float(get("body.drag_coefficient")),
+        "airDensity": float(get("body.air_density_kg_m3")),
+        "rollingCoefficient": float(get("body.rolling_coefficient")),
+        "roadLoadF0": float(get("body.road_load_f0_N")),
+        "roadLoadF1": float(get("body.road_load_f1_N_s_per_m")),
+        "roadLoadF2": float(get("body.road_load_f2_N_s2_per_m2")),
+        "gravity": float(get("body.gravity_m_s2")),
+        "standstillSpeed": float(get("body.standstill_speed_m_s")),
+    }
