@@ -22,8 +22,8 @@ PEDAL_PCT = [0, 20, 40, 60, 80, 100]
 
 
 def hand_upshift_kmh(gear, pedal_pct):
-    """N_up = 1600 + 2900*pedal rpm in gear n; v = N*2pi/60 * R_w / (R_n * R_fd), in km/h."""
-    rpm = 1600 + (4500 - 1600) * pedal_pct / 100
+    """N_up = 1300 + 700*pedal rpm in gear n; v = N*2pi/60 * R_w / (R_n * R_fd), in km/h."""
+    rpm = 1300 + (2000 - 1300) * pedal_pct / 100
     return rpm * 2 * math.pi / 60 * WHEEL_RADIUS / (RATIOS[gear - 1] * FINAL_DRIVE) * 3.6
 
 
@@ -36,9 +36,9 @@ def test_default_schedule_follows_its_documented_rule():
             up = hand_upshift_kmh(gear, p)
             assert schedule.upshift_speed(gear, p / 100) * 3.6 == pytest.approx(up, abs=0.005 + 1e-9)
             assert schedule.downshift_speed(gear + 1, p / 100) * 3.6 == pytest.approx(0.6 * up, abs=0.005 + 1e-9)
-    # the worked example of docs/schedules.md: 1 -> 2 at 0 % pedal is 13.77 km/h
-    assert schedule.upshift_speed(1, 0.0) * 3.6 == pytest.approx(13.77, abs=1e-9)
-    assert "A = 0.4" in schedule.description and "1600 rpm" in schedule.description
+    # the worked example of docs/schedules.md: 1 -> 2 at 0 % pedal is 11.19 km/h
+    assert schedule.upshift_speed(1, 0.0) * 3.6 == pytest.approx(11.19, abs=1e-9)
+    assert "A = 0.4" in schedule.description and "1300 rpm" in schedule.description
     assert load_schedule("DEFAULT").upshift_speed(4, 1.0) == schedule.upshift_speed(4, 1.0)
     assert "default" in list_schedules()
 
@@ -46,7 +46,7 @@ def test_default_schedule_follows_its_documented_rule():
 def test_default_schedule_within_gear_speed_ranges():
     top = [5000 * math.pi / 30 * WHEEL_RADIUS / (r * FINAL_DRIVE) for r in RATIOS]  # 5000 rpm, m/s
     load_schedule("default", max_speed_per_gear=top)
-    low_limit = [4000 * math.pi / 30 * WHEEL_RADIUS / (r * FINAL_DRIVE) for r in RATIOS]
+    low_limit = [1800 * math.pi / 30 * WHEEL_RADIUS / (r * FINAL_DRIVE) for r in RATIOS]
     with pytest.raises(ScheduleError, match=r"paper_default.toml: shift 1-2: upshift speed .* above the top speed of gear 1"):
         load_schedule("default", max_speed_per_gear=low_limit)
 

@@ -6,7 +6,8 @@ import pytest
 from orchestrator.analysis.metrics import hunting_events
 from orchestrator.control import ShiftController, ShiftControllerParameters
 from orchestrator.control.shift_controller import TRANSITIONS
-from orchestrator.schedules import ShiftSchedule, load_schedule
+from orchestrator.schedules import ShiftSchedule, engine_speed_rule
+from orchestrator.schedules.rule import RPM
 
 KMH = 1 / 3.6
 
@@ -128,13 +129,20 @@ def test_standstill_engages_first_gear_at_once():
     assert c.events[0].reason == "standstill" and (c.events[0].from_gear, c.events[0].to_gear) == (3, 1)
 
 
+def wide_schedule():
+    """The paper's gearing with upshifts at 1600..4500 rpm (pedal 0..1), A = 0.4, rounded to 0.01 km/h."""
+    s = engine_speed_rule([3.65, 2.79, 1.8, 1.28, 1.0], 3.6, 0.3, engine_speed_low=1600 * RPM,
+                          engine_speed_high=4500 * RPM)
+    return ShiftSchedule("wide", s.pedal, (s.upshift * 3.6).round(2) / 3.6, (s.downshift * 3.6).round(2) / 3.6)
+
+
 def default_in_fourth():
-    schedule = load_schedule("default")
+    schedule = wide_schedule()
     return schedule, ShiftController(schedule, ShiftControllerParameters(initial_gear=4))
 
 
 def test_kickdown_skips_gears_debounce_and_minimum_time():
-    # default schedule at 100 % pedal: 1->2 at 38.73 km/h, 2->3 at 50.67 km/h (from the TOML file)
+    # wide schedule at 100 % pedal: 1->2 at 38.73 km/h, 2->3 at 50.67 km/h
     schedule, c = default_in_fourth()
     v = 40 * KMH  # 4th gear at 20 % pedal: downshift 4->3 at 22.83, upshift 4->5 at 53.51 km/h
     pedals = [0.2] * 10 + [1.0] * 5
@@ -169,7 +177,7 @@ def test_kickdown_rearms_only_after_pedal_release():
 
 
 def test_no_hunting_on_speed_dithering_inside_the_buffer_zone():
-    schedule = load_schedule("default")
+    schedule = wide_schedule()
     up = schedule.upshift_speed(1, 0.2)  # 18.76 km/h at 20 % pedal; 2->1 at 11.26 km/h
     h = 0.01
     t = np.arange(0, 30, h)
@@ -194,7 +202,7 @@ def test_without_buffer_and_timers_the_same_dither_hunts():
 
 
 def test_events_match_the_gear_trace():
-    schedule = load_schedule("default")
+    schedule = wide_schedule()
     h = 0.02
     t = np.arange(0, 60, h)
     speeds = np.interp(t, [0, 20, 40, 60], [0, 25, 25, 0])  # 0 -> 90 km/h -> 0

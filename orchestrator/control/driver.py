@@ -17,20 +17,14 @@ stopped, the driver holds the brake with ``hold_brake_force`` and releases the p
 torque converter's creep torque would otherwise move the car. The integrator is reset while
 holding. Holding ends as soon as the reference speed or acceleration becomes positive.
 
-Default gains — reasoning (to be tuned closed loop once the plant FMUs run):
-the pedal-to-acceleration gain of the paper's car is b = F_wheel,max / (delta*m). With 134.5 N m
-peak torque, final drive 3.6, efficiency 0.9, R_w = 0.3 m and m = 1100 kg (delta ~1.1),
-F_wheel,max is ~1450 N in 5th gear (b ~1.2 m/s2 per unit pedal) and ~5300 N in 1st, up to about
-twice that with torque-converter multiplication (b ~4..9 m/s2). For the integrating plant
-dv/dt = b*u a PI controller gives s^2 + b*kp*s + b*ki: with kp = 0.2 s/m and ki = 0.05 1/m
-the closed loop has omega_n = 0.24..0.67 rad/s and zeta = 0.5..1.3 across the gears — settled
-within a few seconds, well damped in the low gears where the cycles accelerate. The integrator
-supplies the road-load pedal at cruise (~0.1..0.2), which would leave a 0.5..1 m/s error with P
-alone. kff_acceleration = 0.2 s2/m is ~1/b in 2nd gear (b ~ 3.4 m/s2): a typical 1 m/s2 ramp
-gets ~0.2 pedal at once. max_brake_force = 5000 N gives the brake side a gain of ~4.5 m/s2 per
-unit u (about the pedal side's in the low gears) and 4.5 m/s2 of braking at u = -1, more than
-the ~3.1 m/s2 of US06. kd = 0.02 s2/m with a 0.2 s filter adds mild damping against the
-oscillation of converter and shifts; it changes the effective gain by 1/(1 + b*kd) < 20 %.
+Default gains, tuned closed loop on the paper's car over ECE-15 (grid search, docs/driver.md):
+kp = 2.2 s/m, ki = 0.6 1/m, kd = 0.3 s2/m (0.2 s filter), kff_acceleration = 1.0 s2/m. The
+plant gain from pedal to acceleration is small: the paper's engine inertia J_e = 2.7 kg m2 makes
+the rotating-mass factor of eq. (14) 5.2 in 1st, so full pedal gives only ~0.85 m/s2 at
+15-30 km/h. High kp and a feed-forward of 1 pedal per m/s2 of reference acceleration are what it
+takes to follow the cycle's 1 m/s2 ramps; the lower starting values first chosen from the
+rigid-car estimate (kp 0.2, ki 0.05) left a 4.7 km/h RMS error. max_brake_force = 5000 N gives
+4.5 m/s2 of braking at u = -1, more than the ~3.1 m/s2 of US06.
 """
 
 from __future__ import annotations
@@ -47,15 +41,15 @@ ANTI_WINDUP_MODES = ("clamping", "back_calculation", "none")
 class DriverParameters:
     """Gains and constants of the driver; units in the comments, SI throughout."""
 
-    kp: float = 0.2
+    kp: float = 2.2
     """proportional gain (1 per m/s): pedal per m/s of speed error"""
-    ki: float = 0.05
+    ki: float = 0.6
     """integral gain (1 per m): pedal per m of accumulated error (per m/s of error per s)"""
-    kd: float = 0.02
+    kd: float = 0.3
     """derivative gain on the measured speed (1 per m/s2)"""
     derivative_filter_s: float = 0.2
     """time constant of the first-order filter on the derivative (s), > 0"""
-    kff_acceleration: float = 0.2
+    kff_acceleration: float = 1.0
     """feed-forward gain of the reference acceleration (1 per m/s2)"""
     kff_lookahead: float = 0.0
     """feed-forward gain of (look-ahead speed - reference speed) (1 per m/s); 0 = off"""

@@ -46,15 +46,19 @@ typedef struct {
 #define U(inst) ((inst)->s.v + INPUT_OFFSET)
 #define Y(inst) ((inst)->s.v + OUTPUT_OFFSET)
 
-static void log_message(Instance *inst, fmi2Status status, const char *category, const char *format, ...) {
-    char message[1024];
-    va_list args;
+/* The message goes out as the format string, with '%' escaped, so that loggers that
+ * cannot expand varargs (e.g. a plain Python ctypes callback) still see the whole text. */
+static void log_text(Instance *inst, fmi2Status status, const char *category, const char *text) {
+    char escaped[2048];
+    size_t i, j = 0;
     if (!inst->callbacks.logger) return;
     if (status == fmi2OK && !inst->logging_on) return;
-    va_start(args, format);
-    vsnprintf(message, sizeof message, format, args);
-    va_end(args);
-    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->instance_name, status, category, "%s", message);
+    for (i = 0; text[i] && j < sizeof escaped - 2; i++) {
+        if (text[i] == '%') escaped[j++] = '%';
+        escaped[j++] = text[i];
+    }
+    escaped[j] = '\0';
+    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->instance_name, status, category, escaped);
 }
 
 static fmi2Status fail(Instance *inst, const char *format, ...) {
@@ -63,7 +67,7 @@ static fmi2Status fail(Instance *inst, const char *format, ...) {
     va_start(args, format);
     vsnprintf(message, sizeof message, format, args);
     va_end(args);
-    log_message(inst, fmi2Error, "logStatusError", "%s", message);
+    log_text(inst, fmi2Error, "logStatusError", message);
     return fmi2Error;
 }
 

@@ -1,0 +1,6 @@
+"""FMU slaves over fmpy, and the checks an FMU passes before its binary is loaded."""
+
+from orchestrator.fmi.archive import FmuArchiveError, check_archive
+from orchestrator.fmi.slave import FmuError, FmuSlave
+
+__all__ = ["FmuArchiveError", "FmuError", "FmuSlave", "check_archive"]
