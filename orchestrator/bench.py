@@ -3,7 +3,8 @@
 Both drive the paper's car over the same cycle with the same Python blocks and the same
 FMU calls per macro step (set inputs, doStep, get outputs, for each FMU, in the same
 order). The baseline calls the FMUs' C functions through fmpy with pre-allocated ctypes
-buffers and no master around them, so the ratio shows what the orchestrator adds.
+buffers and no master around them, and keeps the same signals per step in a numpy array, so
+the ratio shows what the orchestrator adds.
 """
 
 from __future__ import annotations
@@ -94,6 +95,12 @@ def time_baseline(config: RunConfig, stop: float) -> float:
         fmu.get_real(fmu.c, fmu.out_vr, fmu.n_out, fmu.out)
     e_out, v_out, c_out = engine.out, gearbox.out, converter.out
     driver_in = np.zeros(4)
+    # all outputs of every block per step, written through numpy views of the ctypes buffers
+    views = [source.get_outputs(), driver.get_outputs(), shift.get_outputs(),
+             *(np.frombuffer(fmu.out, count=fmu.n_out) for fmu in (engine, gearbox, converter))]
+    edges = np.cumsum([0] + [len(view) for view in views])
+    columns = [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
+    record = np.empty((n_steps, edges[-1]))
     for n in range(n_steps):
         t = n * h
         source.step(t, h)
@@ -120,6 +127,9 @@ def time_baseline(config: RunConfig, stop: float) -> float:
         converter.set_real(converter.c, converter.real_in_vr, 2, converter.real_in)
         converter.do_step(converter.c, t, h, 1)
         converter.get_real(converter.c, converter.out_vr, converter.n_out, c_out)
+        row = record[n]
+        for view, columns_of in zip(views, columns):
+            row[columns_of] = view
     for fmu in (engine, gearbox, converter):
         fmu.close()
     return clock.perf_counter() - started

@@ -10,6 +10,7 @@ computed in this step) or Jacobi (all see the values at the start of the step).
 from __future__ import annotations
 
 import heapq
+import math
 import sys
 import time as clock
 from collections.abc import Mapping, Sequence
@@ -203,28 +204,26 @@ class Master:
     ) -> None:
         """The macro steps, recording into the pre-allocated rows after the first."""
         h = self.step_size
-        plan = [
-            (c, c.set_inputs, c.step, c.get_outputs, inputs, outputs, every, every * h, n_steps - every)
-            for c, inputs, outputs, every in zip(self.order, self._input_index, self._output_index, self._every)
-        ]
         jacobi = self.algorithm == "jacobi"
         record_index, record_every = self._record_index, self.record_every
         bar = _ProgressBar(n_steps, t0, h) if self.progress else None
         next_check = 1 if bar else -1
         row, t, component = 1, t0, self.order[0]
+        period = math.lcm(*self._every)
+        plans = [self._due(phase) for phase in range(period)]
+        tail = n_steps - max(self._every)  # from here on a slow block's step may need shortening
         try:
             for n in range(n_steps):
                 t = t0 + n * h
-                for component, set_inputs, step, get_outputs, inputs, outputs, every, hk, full_until in plan:
-                    if n % every == 0:
-                        set_inputs(values[inputs])
-                        step(t, hk if n <= full_until else (n_steps - n) * h)  # no step past stop_time
-                        if not jacobi:
-                            values[outputs] = get_outputs()
+                due = plans[n % period] if n < tail else self._due(n % period, n_steps - n)
+                for component, set_inputs, step, get_outputs, inputs, outputs, step_size in due:
+                    set_inputs(values[inputs])
+                    step(t, step_size)
+                    if not jacobi:
+                        values[outputs] = get_outputs()
                 if jacobi:
-                    for component, _, _, get_outputs, _, outputs, every, _, _ in plan:
-                        if n % every == 0:
-                            values[outputs] = get_outputs()
+                    for component, _, _, get_outputs, _, outputs, _ in due:
+                        values[outputs] = get_outputs()
                 if (n + 1) % record_every == 0 or n + 1 == n_steps:
                     recording[row], recorded_steps[row] = values[record_index], n + 1
                     row += 1
@@ -236,6 +235,20 @@ class Master:
             raise _Failure(component, "in the step from", t, row) from exc
         if bar:
             bar.close(finished=True)
+
+    def _due(self, phase: int, steps_left: int | None = None) -> list[tuple]:
+        """What steps at macro steps ``n`` with ``n % period == phase``, with its step size.
+
+        A block with a sample period of k macro steps steps when ``phase % k == 0``; with
+        ``steps_left`` given, its step is shortened so that nothing steps past the stop time.
+        """
+        h = self.step_size
+        return [
+            (c, c.set_inputs, c.step, c.get_outputs, inputs, outputs,
+             h * (every if steps_left is None else min(every, steps_left)))
+            for c, inputs, outputs, every in zip(self.order, self._input_index, self._output_index, self._every)
+            if phase % every == 0
+        ]
 
     def _allocate_slots(self) -> tuple[dict[Signal, int], np.ndarray]:
         """One slot per output and per fixed input, with its start value."""

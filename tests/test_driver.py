@@ -195,7 +195,7 @@ def test_standstill_holds_the_brake_against_creep():
 
 
 def test_no_hold_while_the_car_still_rolls():
-    driver = Driver()
+    driver = Driver(DriverParameters(kp=0.2, kd=0.0))
     driver.initialize(0.0)
     driver.set_inputs(np.array([0.0, 0.0, 0.0, 3.0]))  # reference stopped, car at 3 m/s
     pedal, brake = driver.get_outputs()

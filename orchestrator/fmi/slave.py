@@ -43,11 +43,16 @@ def _port(variable) -> Port:
 
 
 class _Buffer:
-    """Value references and values of one FMI type, laid out for one ctypes call."""
+    """Value references and values of one FMI type, laid out for one ctypes call.
 
-    def __init__(self, variables, positions, kind):
+    ``positions`` are the places of these variables among the component's ports; ``whole``
+    says they are all of them, in order, so no gather or scatter is needed.
+    """
+
+    def __init__(self, variables, positions, kind, n_ports):
         ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}[kind]
         self.positions = np.asarray(positions, dtype=np.intp)
+        self.whole = kind == "Real" and list(positions) == list(range(n_ports))
         self.count = len(variables)
         self.vrs = (ctypes.c_uint * max(self.count, 1))(*[v.valueReference for v in variables])
         self.values = np.zeros(max(self.count, 1), dtype=np.float64 if kind == "Real" else np.int32)
@@ -115,7 +120,8 @@ class FmuSlave(Component):
         for kind in ("Real", "Integer", "Boolean"):
             picked = [(i, v) for i, v in enumerate(variables) if v.type == kind]
             if picked:
-                groups.append((kind, _Buffer([v for _, v in picked], [i for i, _ in picked], kind)))
+                groups.append((kind, _Buffer([v for _, v in picked], [i for i, _ in picked], kind,
+                                             len(variables))))
         return groups
 
     # -- lifecycle ---------------------------------------------------------------------
@@ -190,7 +196,7 @@ class FmuSlave(Component):
 
     def set_inputs(self, values: np.ndarray) -> None:
         for function, buffer in self._setters:
-            buffer.values[:buffer.count] = values[buffer.positions]
+            buffer.values[:buffer.count] = values if buffer.whole else values[buffer.positions]
             status = function(self._component, buffer.vrs, buffer.count, buffer.pointer)
             if status > 1:
                 self._fail("setting inputs", status)
@@ -206,6 +212,8 @@ class FmuSlave(Component):
             status = function(self._component, buffer.vrs, buffer.count, buffer.pointer)
             if status > 1:
                 self._fail("getting outputs", status)
+            if buffer.whole:
+                return buffer.values
             y[buffer.positions] = buffer.values[:buffer.count]
         return y
 
