@@ -4,7 +4,7 @@ model Engine
   constant Integer maxPedalPoints = 11 "Pedal breakpoints the torque map holds";
   constant Integer maxSpeedPoints = 16 "Speed breakpoints the torque and fuel maps hold";
   constant Integer maxFuelTorquePoints = 14 "Torque breakpoints the fuel map holds";
-  parameter Real inertia(unit = "kg.m2", min = 0) = 2.7 "Engine flywheel moment of inertia J_e (paper, Appendix A)";
+  parameter Real inertia(unit = "kg.m2", min = 1e-6) = 2.7 "Engine flywheel moment of inertia J_e (paper, Appendix A)";
   parameter Real impellerInertia(unit = "kg.m2", min = 0) = 0.05 "Torque-converter impeller moment of inertia J_p";
   parameter Real initialSpeed(unit = "rad/s") = 83.7758040957278 "Crankshaft speed at the start";
   parameter Real idleSpeed(unit = "rad/s") = 83.7758040957278 "Set point of the idle speed governor";
