@@ -1,0 +1,26 @@
+# Two entry points: `make run` (the paper's car on ECE-15) and `make test`.
+# Both create the virtual environment on first use.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+
+.PHONY: run test bench export
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[export,test]'
+	touch $@
+
+run: $(VENV)/.installed
+	$(BIN)/driveline run --cycle ECE-15 --vehicle paper --out out/ece15
+
+test: $(VENV)/.installed
+	$(BIN)/python -m pytest -q
+
+bench: $(VENV)/.installed
+	$(BIN)/driveline bench
+	$(BIN)/python benchmarks/fmu_step.py
+
+export: $(VENV)/.installed
+	$(BIN)/driveline export
