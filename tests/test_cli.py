@@ -1,0 +1,71 @@
+"""The driveline command: files written, errors reported in one line, exit codes."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import scipy.io
+
+from orchestrator.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_run_writes_results_metrics_and_plots(tmp_path, capsys):
+    assert main(["run", "--cycle", "ECE-15", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "RMS speed error (km/h)" in printed and "Fuel economy (km/l)" in printed
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert set(metrics) >= {"distance_error_pct", "rms_speed_error_kmh", "fuel_economy_km_per_l",
+                            "fuel_consumption_l_per_100km", "shifts", "wall_time_s"}
+    # fuel consumption and economy are reciprocal: l/100 km = 100 / (km/l)
+    assert metrics["fuel_consumption_l_per_100km"] * metrics["fuel_economy_km_per_l"] == pytest.approx(100.0)
+    mat = scipy.io.loadmat(tmp_path / "result.mat", squeeze_me=True, struct_as_record=False)["result"]
+    assert mat.time[-1] == 195.0
+    labels = [signal.label for signal in mat.signals]
+    assert "vehicle.speed" in labels and "shift.gear" in labels
+    for name in ("result.csv", "result.parquet", "speed.png", "gear.png"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_user_errors_are_one_line_with_exit_status_2(tmp_path):
+    cases = [
+        (["run", "--cycle", "nope"], "unknown drive cycle 'nope'"),
+        (["run", "--fmu", "engine"], "--fmu expects COMPONENT=PATH"),
+        (["run", "--fmu", f"engine={tmp_path / 'missing.fmu'}"], "missing.fmu: FMU file not found"),
+        (["run", "--vehicle", "nosuchcar"], "unknown vehicle 'nosuchcar'"),
+        (["run", "--schedule", str(tmp_path / "none.toml")], "none.toml"),
+    ]
+    for args, message in cases:
+        done = subprocess.run([sys.executable, "-m", "orchestrator", *args, "--out", str(tmp_path)],
+                              capture_output=True, text=True, cwd=tmp_path)
+        assert done.returncode == 2, (args, done.stderr)
+        assert message in done.stderr and "Traceback" not in done.stderr
+        assert done.stderr.count("\n") == 1
+    assert not (tmp_path / "result.csv").exists()  # nothing half-written
+
+
+def test_chart_prints_the_state_machine(capsys):
+    assert main(["chart"]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("stateDiagram-v2") and "upshift_pending" in text
+
+
+def test_export_reproduces_the_checked_in_fmus_byte_for_byte(tmp_path):
+    assert main(["export", "--out", str(tmp_path)]) == 0
+    for name in ("Engine.fmu", "TorqueConverter.fmu", "Vehicle.fmu"):
+        ours = hashlib.sha256((tmp_path / name).read_bytes()).hexdigest()
+        shipped = hashlib.sha256((ROOT / "fmus" / name).read_bytes()).hexdigest()
+        assert ours == shipped, f"fmus/{name} is stale: run 'driveline export'"
+
+
+def test_bench_reports_both_loops(capsys):
+    assert main(["bench", "--json", "--repeats", "1"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    assert figures["orchestrator_us_per_step"] > 0 and figures["baseline_us_per_step"] > 0
+    assert figures["ratio"] == pytest.approx(figures["orchestrator_us_per_step"] / figures["baseline_us_per_step"])
