@@ -428,8 +428,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     if (fabs(currentCommunicationPoint - inst->s.time) > 1e-9 * (1.0 + fabs(inst->s.time)))
         return fail(inst, "fmi2DoStep: communication point %.17g differs from the FMU time %.17g", currentCommunicationPoint,
                     inst->s.time);
-    n = (long)ceil(communicationStepSize / max_step - 1e-9);
-    if (n < 1) n = 1;
+    n = N_STATES > 0 ? (long)ceil(communicationStepSize / max_step - 1e-9) : 0; /* static: nothing to integrate */
+    if (N_STATES > 0 && n < 1) n = 1;
     for (k = 0; k < n; k++) rk4_substep(inst, communicationStepSize / n);
     for (i = 0; i < N_STATES; i++) {
         if (!isfinite(inst->s.x[i])) {
