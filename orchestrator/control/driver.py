@@ -20,7 +20,7 @@ holding. Holding ends as soon as the reference speed or acceleration becomes pos
 Default gains, tuned closed loop on the paper's car over ECE-15 (grid search, docs/driver.md):
 kp = 2.2 s/m, ki = 0.6 1/m, kd = 0.3 s2/m (0.2 s filter), kff_acceleration = 1.0 s2/m. The
 plant gain from pedal to acceleration is small: the paper's engine inertia J_e = 2.7 kg m2 makes
-the rotating-mass factor of eq. (14) 5.2 in 1st, so full pedal gives only ~0.85 m/s2 at
+the rotating-mass factor of eq. (14) 5.3 in 1st, so full pedal gives only ~0.85 m/s2 at
 15-30 km/h. High kp and a feed-forward of 1 pedal per m/s2 of reference acceleration are what it
 takes to follow the cycle's 1 m/s2 ramps; the lower starting values first chosen from the
 rigid-car estimate (kp 0.2, ki 0.05) left a 4.7 km/h RMS error. max_brake_force = 5000 N gives
