@@ -2,6 +2,7 @@
 
 import json
 import os
+import stat
 
 import numpy as np
 import pandas as pd
@@ -158,3 +159,12 @@ def test_drive_cycle_plots_skip_absent_panels(tmp_path):
 
     only_speed = plot_drive_cycle(sample(), tmp_path / "some")
     assert [p.name for p in only_speed] == ["speed.png", "gear.png"]
+
+
+def test_written_files_get_the_ordinary_permissions(tmp_path):
+    umask = os.umask(0)
+    os.umask(umask)
+    result = Result(pd.DataFrame({"time": [0.0, 1.0], "a.x": [1.0, 2.0]}), {"time": "s", "a.x": "m"}, {})
+    for name in ("r.csv", "r.parquet", "r.mat"):
+        path = result.write(tmp_path / name)
+        assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
