@@ -1056,3 +1056,11 @@ def test_engine_rebuilt_from_sources_gives_same_outputs(tmp_path, unzipped):
             s.close()
     # other compiler flags (cmake Release) may reorder floating point a little, nothing more
     np.testing.assert_allclose(results[1], results[0], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["Engine", "TorqueConverter", "Vehicle"])
+def test_every_variable_has_a_description_and_every_real_a_unit(name):
+    for variable in model_description(name).modelVariables:
+        assert variable.description, f"{name}.{variable.name} has no description"
+        if variable.type == "Real":
+            assert variable.unit, f"{name}.{variable.name} has no unit"
