@@ -89,6 +89,102 @@ def command_chart(args: argparse.Namespace) -> int:
     return 0
 
 
+def _designed(vehicle, method: str, pedal_step: float = 10.0, buffer: float = 0.4, downshift: str = "robust",
+              three_parameter: bool = False, engine_fmu: str | None = None):
+    """A schedule design for ``vehicle`` (maps from the spec, or probed from ``engine_fmu``)."""
+    import numpy as np
+
+    from orchestrator.schedules.acceleration import design_dynamic
+    from orchestrator.schedules.economy import design_economy, design_economy_3p
+    from orchestrator.schedules.engine_maps import engine_maps_from_spec, probe_engine_fmu
+    from orchestrator.schedules.locked_driveline import LockedDriveline
+
+    if not 0 < pedal_step <= 100:
+        raise ValueError(f"--pedal-step must lie in (0, 100] %, got {pedal_step:g}")
+    pedal = np.unique(np.append(np.arange(0.0, 100.0, pedal_step), 100.0)) / 100.0
+    engine = None
+    if engine_fmu:
+        spec_maps = engine_maps_from_spec(vehicle)
+        speed = np.linspace(spec_maps.idle_speed, spec_maps.top_speed, 16)
+        engine = probe_engine_fmu(engine_fmu, {}, spec_maps.torque_pedal, speed,
+                                  spec_maps.idle_speed, spec_maps.top_speed)
+    driveline = LockedDriveline.from_spec(vehicle, engine)
+    options = {"pedal": pedal, "buffer_zone": buffer, "downshift": downshift}
+    if method == "dynamic":
+        if three_parameter:
+            raise ValueError("--three-parameter applies to --method economy only")
+        return design_dynamic(driveline, **options)
+    return (design_economy_3p if three_parameter else design_economy)(driveline, **options)
+
+
+def command_design(args: argparse.Namespace) -> int:
+    from orchestrator.schedules import write_schedule
+    from orchestrator.schedules.plots import plot_schedule
+    from orchestrator.schedules.three_parameter import write_three_parameter_schedule
+    from orchestrator.vehicles import load_vehicle
+
+    design = _designed(load_vehicle(args.vehicle), args.method, args.pedal_step, args.buffer, args.downshift,
+                       args.three_parameter, args.engine_fmu)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    (write_three_parameter_schedule if args.three_parameter else write_schedule)(design.schedule, out)
+    plot = plot_schedule(design.schedule, out.with_suffix(".png"))
+    schedule = design.schedule
+    upshift = schedule.upshift if not args.three_parameter else schedule.upshift[:, 0]
+    cases = design.cases if not args.three_parameter else design.cases[:, 0]
+    print(f"{args.method} schedule for {args.vehicle}: upshift speeds (km/h) per pedal (%)"
+          + (f" at {schedule.acceleration[0]:g} m/s2" if args.three_parameter else ""))
+    print("pair  " + " ".join(f"{p * 100:6.0f}" for p in schedule.pedal))
+    for i, line in enumerate(upshift):
+        marks = "".join({"crossing": "x"}.get(c, "l" if c.startswith("higher") else "t") for c in cases[i])
+        print(f"{i + 1}->{i + 2}  " + " ".join(f"{v * 3.6:6.1f}" for v in line) + f"   [{marks}]")
+    print("x: curves cross, l: higher gear's lowest speed, t: lower gear's top speed")
+    print(f"wrote {out} and {plot}")
+    return 0
+
+
+def _schedule_for(vehicle, name: str):
+    """A built-in or file schedule, or ``dynamic``/``economy``/``economy_3p`` designed for ``vehicle``."""
+    from orchestrator.schedules.three_parameter import load_any_schedule
+
+    designed = {"dynamic": ("dynamic", False), "economy": ("economy", False), "economy_3p": ("economy", True)}
+    if name in designed and not Path(name).is_file():
+        method, three_parameter = designed[name]
+        return _designed(vehicle, method, three_parameter=three_parameter).schedule
+    return load_any_schedule(name)
+
+
+def command_wot(args: argparse.Namespace) -> int:
+    from orchestrator.analysis.wot import wot_test
+    from orchestrator.vehicles import load_vehicle
+
+    vehicle = load_vehicle(args.vehicle)
+    result = wot_test(vehicle, _schedule_for(vehicle, args.schedule), duration_s=args.duration)
+    print(f"wide-open throttle from standstill, {args.vehicle} car, schedule {args.schedule}")
+    for kmh, time, distance in ((97, result.time_0_97_s, result.distance_0_97_m),
+                                (100, result.time_0_100_s, result.distance_0_100_m)):
+        print(f"  0-{kmh} km/h  {time:6.2f} s  {distance:6.1f} m" if time == time
+              else f"  0-{kmh} km/h  not reached in {args.duration:g} s")
+    print("  shifts: " + ", ".join(f"{e.from_gear}->{e.to_gear} at {e.time:.2f} s" for e in result.shift_events))
+    return 0
+
+
+def command_reproduce(args: argparse.Namespace) -> int:
+    from orchestrator.analysis.reproduce import reproduce
+    from orchestrator.analysis.results_page import write_results_page
+
+    summary = reproduce(args.out)
+    page = write_results_page(summary, args.out, args.docs)
+    print("Table I        ours dynamic  ours economy  paper dynamic  paper economy")
+    for key, label in (("distance_error_pct", "distance err %"), ("rms_speed_error_kmh", "RMS km/h"),
+                       ("fuel_economy_km_per_l", "km/l"), ("time_0_97_s", "0-97 km/h s")):
+        paper = summary["paper"]
+        print(f"{label:14s} {summary['dynamic'][key]:12.3f} {summary['economy'][key]:13.3f} "
+              f"{paper['dynamic'][key]:14.4g} {paper['economy'][key]:14.4g}")
+    print(f"wrote {Path(args.out) / 'table1.json'}, the schedules and figures in {args.out}/, and {page}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     main = argparse.ArgumentParser(prog="driveline", description=__doc__)
     commands = main.add_subparsers(dest="command", required=True)
@@ -120,6 +216,32 @@ def parser() -> argparse.ArgumentParser:
     chart = commands.add_parser("chart", help="print the shift controller's state machine (Mermaid)")
     chart.add_argument("--schedule", default="default")
     chart.set_defaults(handler=command_chart)
+
+    design = commands.add_parser("design", help="design a shift schedule (paper III.A dynamic, III.B economy)")
+    design.add_argument("--method", choices=("dynamic", "economy"), required=True)
+    design.add_argument("--vehicle", default="paper", help="vehicle name or TOML file")
+    design.add_argument("--pedal-step", type=float, default=10.0, help="pedal grid step (%%)")
+    design.add_argument("--buffer", type=float, default=0.4, help="buffer zone A of eq. (17), paper 0.40-0.45")
+    design.add_argument("--downshift", choices=("robust", "per-pedal"), default="robust",
+                        help="downshift rule: (1-A) x lowest upshift of the pair, or (1-A) x upshift per pedal")
+    design.add_argument("--three-parameter", action="store_true",
+                        help="economy: write the schedule over pedal x acceleration")
+    design.add_argument("--engine-fmu", help="take the engine maps from this Engine FMU (probed) instead of the spec")
+    design.add_argument("--out", required=True, help="schedule file to write (FILE.toml; the plot goes to FILE.png)")
+    design.set_defaults(handler=command_design)
+
+    wot = commands.add_parser("wot", help="wide-open-throttle test (SAE J1491): 0-97 and 0-100 km/h")
+    wot.add_argument("--vehicle", default="paper", help="vehicle name or TOML file")
+    wot.add_argument("--schedule", default="default",
+                     help="built-in name, schedule file, or dynamic/economy/economy_3p (designed now)")
+    wot.add_argument("--duration", type=float, default=45.0, help="test length (s)")
+    wot.set_defaults(handler=command_wot)
+
+    reproduce = commands.add_parser("reproduce", help="reproduce Table I and the figures; write docs/results.md")
+    reproduce.add_argument("--out", default="out/reproduce", help="folder for table1.json, schedules, figures")
+    reproduce.add_argument("--docs", default=str(Path(__file__).resolve().parents[1] / "docs"),
+                           help="docs folder that gets results.md and figures/reproduce/")
+    reproduce.set_defaults(handler=command_reproduce)
     return main
 
 

@@ -18,6 +18,10 @@ soon as the condition lapses. Normal shifts change one gear at a time. Overridin
   the current speed (several gears at once if need be). Re-armed when the pedal drops below
   ``kickdown_pedal`` again.
 
+With a ``ThreeParameterSchedule`` (lines over pedal x acceleration, paper section III) the block
+gets a third input, ``vehicleAcceleration`` (m/s2), and looks the lines up at the current pedal
+and acceleration; with a plain ``ShiftSchedule`` it has the two inputs above only.
+
 Timing: the gear is a state, so ``gear`` has no feedthrough. ``step(t, h)`` evaluates the chart
 on the inputs at ``t`` and the new gear is the output at ``t + h`` (the step after the condition
 held). Time is counted by summing the step sizes received, so it works with any macro step or
@@ -33,6 +37,7 @@ from typing import NamedTuple
 
 from orchestrator.component import Port, PythonBlock
 from orchestrator.schedules.schedule import ShiftSchedule
+from orchestrator.schedules.three_parameter import ThreeParameterSchedule
 
 STATES = ("steady", "upshift_pending", "downshift_pending")
 _TIME_TOLERANCE = 1e-9  # s, so that summed step sizes reach the debounce time
@@ -103,7 +108,8 @@ class ShiftEvent(NamedTuple):
 class ShiftController(PythonBlock):
     """Transmission controller: ``vehicleSpeed`` (m/s) and ``pedal`` (1) -> ``gear`` (Integer).
 
-    ``events`` lists every gear change of the run (``ShiftEvent``); ``state`` is the chart state.
+    With a three-parameter schedule also ``vehicleAcceleration`` (m/s2) in. ``events`` lists
+    every gear change of the run (``ShiftEvent``); ``state`` is the chart state.
     """
 
     inputs = (
@@ -114,7 +120,7 @@ class ShiftController(PythonBlock):
 
     def __init__(
         self,
-        schedule: ShiftSchedule,
+        schedule: ShiftSchedule | ThreeParameterSchedule,
         parameters: ShiftControllerParameters | None = None,
         name: str = "shift",
         sample_time: float | None = None,
@@ -128,6 +134,14 @@ class ShiftController(PythonBlock):
         self.outputs = (
             Port("gear", "1", "engaged gear, 1..n", kind="Integer", start=float(self.parameters.initial_gear)),
         )
+        self._acceleration = 0.0
+        if isinstance(schedule, ThreeParameterSchedule):
+            self.inputs = (*ShiftController.inputs, Port("vehicleAcceleration", "m/s2", "vehicle acceleration"))
+            self._upshift_speed = lambda gear: schedule.upshift_speed(gear, self._pedal, self._acceleration)
+            self._downshift_speed = lambda gear: schedule.downshift_speed(gear, self._pedal, self._acceleration)
+        else:
+            self._upshift_speed = lambda gear: schedule.upshift_speed(gear, self._pedal)
+            self._downshift_speed = lambda gear: schedule.downshift_speed(gear, self._pedal)
         super().__init__(name)
         self.schedule = schedule
         self.sample_time = sample_time
@@ -161,6 +175,8 @@ class ShiftController(PythonBlock):
     def step(self, time: float, step_size: float) -> None:
         self._time, self._step_size = time, step_size
         self._speed, self._pedal = float(self.u[0]), float(self.u[1])
+        if len(self.u) > 2:
+            self._acceleration = float(self.u[2])
         self._update_kickdown_input()
         for guard, action, target in self._table[self._state]:
             if guard():
@@ -191,10 +207,10 @@ class ShiftController(PythonBlock):
         return self._kickdown_gear() < self.gear
 
     def _up_condition(self) -> bool:
-        return self._speed > self.schedule.upshift_speed(self.gear, self._pedal)
+        return self._speed > self._upshift_speed(self.gear)
 
     def _down_condition(self) -> bool:
-        return self._speed < self.schedule.downshift_speed(self.gear, self._pedal)
+        return self._speed < self._downshift_speed(self.gear)
 
     def _up_lapsed(self) -> bool:
         return not self._up_condition()
@@ -238,7 +254,7 @@ class ShiftController(PythonBlock):
     def _kickdown_gear(self) -> int:
         """Lowest gear whose upshift line at the current pedal lies above the current speed."""
         for gear in range(1, self.gear):
-            if self.schedule.upshift_speed(gear, self._pedal) > self._speed:
+            if self._upshift_speed(gear) > self._speed:
                 return gear
         return self.gear
 

@@ -1,0 +1,179 @@
+"""Reproduce Table I of the paper: design both schedules, drive ECE-15 and the WOT test with each.
+
+``reproduce(out_dir)`` returns (and writes as ``table1.json``) our figures beside the paper's,
+writes the schedule files and the figures (paper Fig. 2-4 and 6-10), and ``write_results_page``
+turns them into ``docs/results.md``. Besides the paper's two schedules it runs what explains the
+gaps: the three-parameter economy schedule, the paper's per-pedal downshift rule, and the same
+designs for a car with a light flywheel (J_e = 0.2 kg m2 instead of 2.7).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.analysis.drive import Drive, drive
+from orchestrator.analysis.wot import wot_test
+from orchestrator.cycles import DriveCycle, load_cycle
+from orchestrator.results import _atomic, plot_drive_cycle
+from orchestrator.schedules import write_schedule
+from orchestrator.schedules.acceleration import acceleration_curves, design_dynamic
+from orchestrator.schedules.economy import design_economy, design_economy_3p
+from orchestrator.schedules.locked_driveline import LockedDriveline
+from orchestrator.schedules.plots import plot_acceleration_curves, plot_schedule
+from orchestrator.schedules.three_parameter import write_three_parameter_schedule
+from orchestrator.vehicles import VehicleSpec, load_vehicle
+
+#: Table I of the paper
+PAPER_TABLE_1 = {
+    "dynamic": {"distance_error_pct": 0.17, "rms_speed_error_kmh": 0.4661, "fuel_economy_km_per_l": 13.4,
+                "time_0_97_s": 14.98},
+    "economy": {"distance_error_pct": 0.08, "rms_speed_error_kmh": 0.4513, "fuel_economy_km_per_l": 15.32,
+                "time_0_97_s": 15.31},
+}
+PAPER_CYCLE = {"duration_s": 200.0, "distance_km": 0.9914}
+LIGHT_FLYWHEEL_KG_M2 = 0.2
+WOT_DURATION_S = 45.0
+
+
+def designs(vehicle: VehicleSpec, downshift: str = "robust") -> dict:
+    """The three designs for ``vehicle``: ``dynamic``, ``economy`` and ``economy_3p``."""
+    driveline = LockedDriveline.from_spec(vehicle)
+    return {
+        "dynamic": design_dynamic(driveline, downshift=downshift),
+        "economy": design_economy(driveline, downshift=downshift),
+        "economy_3p": design_economy_3p(driveline, downshift=downshift),
+    }
+
+
+def with_engine_inertia(vehicle: VehicleSpec, inertia: float) -> VehicleSpec:
+    """``vehicle`` with another engine flywheel inertia J_e (kg m2)."""
+    data = copy.deepcopy(vehicle.data)
+    data["engine"]["inertia_kg_m2"] = inertia
+    return VehicleSpec(f"{vehicle.name}, J_e = {inertia:g} kg m2", vehicle.path, data)
+
+
+def row(run: Drive, time_0_97_s: float, time_0_100_s: float) -> dict:
+    """One column of Table I (and the extras we report) from an ECE-15 run and a WOT test."""
+    m = run.metrics
+    return {
+        "distance_error_pct": m.distance_error_pct,
+        "rms_speed_error_kmh": m.rms_speed_error_kmh,
+        "fuel_economy_km_per_l": m.fuel_economy_km_per_l,
+        "time_0_97_s": time_0_97_s,
+        "time_0_100_s": time_0_100_s,
+        "shifts": m.shifts,
+        "hunting_events": m.hunting_events,
+        **fuel_breakdown(run),
+    }
+
+
+def fuel_breakdown(run: Drive) -> dict:
+    """Where the fuel goes on the cycle: share burnt at standstill and the mean BSFC when driving."""
+    s = run.result.signals
+    t, v = s["time"].to_numpy(), s["vehicle.speed"].to_numpy()
+    flow, power = s["engine.fuelMassFlow"].to_numpy(), s["engine.brakePower"].to_numpy()
+    total = np.trapezoid(flow, t)
+    standing = np.trapezoid(np.where(v < 0.1, flow, 0.0), t)
+    positive = np.trapezoid(np.maximum(power, 0.0), t)
+    burning = np.trapezoid(np.where(power > 0, flow, 0.0), t)
+    return {
+        "fuel_g": total * 1e3,
+        "fuel_at_standstill_pct": standing / total * 100,
+        "positive_brake_energy_kJ": positive * 1e-3,
+        "mean_bsfc_g_per_kWh": burning / positive * 3.6e9,
+    }
+
+
+def reproduce(out_dir: str | Path, vehicle_name: str = "paper") -> dict:
+    """Run everything; write schedules, figures and ``table1.json`` under ``out_dir``."""
+    out = Path(out_dir)
+    figures = out / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    vehicle = load_vehicle(vehicle_name)
+    cycle = load_cycle("ECE-15")
+    designed = designs(vehicle)
+    driveline = LockedDriveline.from_spec(vehicle)
+    for name, design in designed.items():
+        write = write_schedule if name != "economy_3p" else write_three_parameter_schedule
+        write(design.schedule, out / f"{name}.toml")
+    plot_acceleration_curves(acceleration_curves(driveline), figures / "fig2_acceleration_curves.png")
+    plot_schedule(designed["dynamic"].schedule, figures / "fig3_dynamic_schedule.png",
+                  "Designed schedule, best acceleration (upshift solid, downshift dashed)")
+    plot_schedule(designed["economy"].schedule, figures / "fig4_economy_schedule.png",
+                  "Designed schedule, best fuel economy (upshift solid, downshift dashed)")
+    plot_schedule(designed["economy_3p"].schedule, figures / "fig4b_economy_3p_schedule.png",
+                  "Three-parameter economy schedule (upshift solid, downshift dashed)")
+    _plot_cycle(cycle, figures / "fig6_ece15_reference.png")
+
+    table = {}
+    for name, design in designed.items():
+        run = drive(vehicle, cycle, design.schedule)
+        for panel in plot_drive_cycle(run.result, figures / f"ece15_{name}"):
+            if panel.name not in ("speed.png", "gear.png"):
+                panel.unlink()
+        wot = wot_test(vehicle, design.schedule, duration_s=WOT_DURATION_S)
+        table[name] = row(run, wot.time_0_97_s, wot.time_0_100_s)
+        table[name]["distance_0_97_m"] = wot.distance_0_97_m
+
+    per_pedal = designs(vehicle, downshift="per-pedal")
+    hunting = {name: drive(vehicle, cycle, per_pedal[name].schedule).metrics.to_dict()
+               for name in ("dynamic", "economy")}
+    light = with_engine_inertia(vehicle, LIGHT_FLYWHEEL_KG_M2)
+    light_designs = designs(light)
+    light_rows = {}
+    for name in ("dynamic", "economy"):
+        schedule = light_designs[name].schedule
+        wot = wot_test(light, schedule, duration_s=WOT_DURATION_S)
+        light_rows[name] = row(drive(light, cycle, schedule), wot.time_0_97_s, wot.time_0_100_s)
+
+    summary = {
+        **{name: table[name] for name in ("dynamic", "economy")},
+        "economy_3p": table["economy_3p"],
+        "paper": PAPER_TABLE_1,
+        "per_pedal_downshift": hunting,
+        "light_flywheel": {"engine_inertia_kg_m2": LIGHT_FLYWHEEL_KG_M2, **light_rows},
+        "cycle": {"name": cycle.name, "duration_s": cycle.duration_s, "distance_km": cycle.distance_m / 1000},
+        "paper_cycle": PAPER_CYCLE,
+        "rotating_mass_factor": [driveline.rotating_mass_factor(g) for g in range(1, driveline.gears + 1)],
+        "upshift_at_full_pedal_kmh": {name: (d.schedule.upshift[:, -1] * 3.6).tolist()
+                                      for name, d in designed.items() if name != "economy_3p"},
+        "upshift_cases": {name: _case_counts(d) for name, d in designed.items()},
+    }
+    with _atomic(out / "table1.json") as tmp:
+        tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return summary
+
+
+def _case_counts(design) -> dict[str, int]:
+    cases, counts = np.unique(design.cases, return_counts=True)
+    result = {str(c): int(n) for c, n in zip(cases, counts)}
+    result["raised to the previous pair's line"] = int(np.count_nonzero(design.raised))
+    return result
+
+
+def _plot_cycle(cycle: DriveCycle, path: Path) -> Path:
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(8, 3.5), layout="constrained")
+    axes = figure.add_subplot()
+    axes.plot(cycle.time_s, cycle.speed_kmh)
+    axes.set(title=f"Reference drive cycle {cycle.name}: {cycle.duration_s:g} s, {cycle.distance_m / 1000:.4f} km",
+             xlabel="time (s)", ylabel="speed (km/h)")
+    axes.grid(True, alpha=0.3)
+    with _atomic(path) as tmp:
+        figure.savefig(tmp, format="png", dpi=120)
+    return path
+
+
+def publish_figures(out_dir: str | Path, docs_dir: str | Path) -> Path:
+    """Copy ``out_dir/figures`` to ``docs_dir/figures/reproduce`` (replacing it); return it."""
+    target = Path(docs_dir) / "figures" / "reproduce"
+    if target.exists():
+        shutil.rmtree(target)
+    shutil.copytree(Path(out_dir) / "figures", target)
+    return target

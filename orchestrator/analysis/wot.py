@@ -1,0 +1,91 @@
+"""Wide-open-throttle acceleration test after SAE J1491, in closed loop through the plant FMUs.
+
+From standstill on a level road the pedal is floored at t = 0 and held; the shift controller
+works with the given schedule. The ``driver`` block is replaced by ``FullThrottle`` (pedal 1,
+brake 0), the cycle is a constant 0 km/h trace that only feeds the unused driver inputs.
+Results: the times to 97 km/h (60 mph, the paper's Table I) and 100 km/h, the distances covered
+by then (both linearly interpolated between samples) and the traces.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from orchestrator.analysis.drive import drive
+from orchestrator.component import Port, PythonBlock
+from orchestrator.control import Driver
+from orchestrator.cycles import DriveCycle
+from orchestrator.run import RunConfig
+from orchestrator.schedules import ShiftSchedule
+from orchestrator.schedules.three_parameter import ThreeParameterSchedule
+from orchestrator.vehicles import VehicleSpec
+
+KMH = 1.0 / 3.6  #: m/s per km/h
+TARGETS_KMH = (97.0, 100.0)
+
+
+class FullThrottle(PythonBlock):
+    """A driver that floors the pedal and never brakes; the ``Driver``'s ports, inputs unused."""
+
+    inputs = Driver.inputs
+    outputs = Driver.outputs
+    feedthrough: dict[str, tuple[str, ...]] = {}
+
+    def __init__(self, name: str = "driver"):
+        super().__init__(name)
+        self.initialize(0.0)
+
+    def initialize(self, start_time: float) -> None:
+        self.y[:] = (1.0, 0.0)
+
+    def step(self, time: float, step_size: float) -> None:
+        """Nothing to do: pedal 1, brake force 0 N throughout."""
+
+
+@dataclass
+class WotResult:
+    """Times (s) and distances (m) to 97 and 100 km/h (NaN if not reached), and the traces (SI)."""
+
+    time_0_97_s: float
+    time_0_100_s: float
+    distance_0_97_m: float
+    distance_0_100_m: float
+    time: np.ndarray
+    speed: np.ndarray
+    distance: np.ndarray
+    gear: np.ndarray
+    engine_speed: np.ndarray
+    shift_events: list
+
+    def to_dict(self) -> dict[str, float]:
+        return {key: getattr(self, key) for key in
+                ("time_0_97_s", "time_0_100_s", "distance_0_97_m", "distance_0_100_m")}
+
+
+def crossing(time: np.ndarray, speed: np.ndarray, distance: np.ndarray, target: float) -> tuple[float, float]:
+    """First time (s) the speed reaches ``target`` (m/s) and the distance (m) then, interpolated."""
+    reached = np.flatnonzero(speed >= target)
+    if not reached.size:
+        return math.nan, math.nan
+    k = int(reached[0])
+    if k == 0:
+        return float(time[0]), float(distance[0])
+    weight = (target - speed[k - 1]) / (speed[k] - speed[k - 1])
+    return (float(time[k - 1] + weight * (time[k] - time[k - 1])),
+            float(distance[k - 1] + weight * (distance[k] - distance[k - 1])))
+
+
+def wot_test(vehicle: VehicleSpec, schedule: ShiftSchedule | ThreeParameterSchedule,
+             config: RunConfig | None = None, duration_s: float = 60.0) -> WotResult:
+    """Floor the pedal from standstill for ``duration_s`` (s) with ``schedule``."""
+    cycle = DriveCycle("WOT", np.array([0.0, duration_s]), np.zeros(2))
+    config = config or RunConfig(vehicle=vehicle.name, cycle=cycle.name)
+    run = drive(vehicle, cycle, schedule, config, driver=FullThrottle(), duration_s=duration_s)
+    s = run.result.signals
+    time, speed, distance = (s[name].to_numpy() for name in ("time", "vehicle.speed", "vehicle.distance"))
+    (t97, d97), (t100, d100) = (crossing(time, speed, distance, kmh * KMH) for kmh in TARGETS_KMH)
+    return WotResult(t97, t100, d97, d100, time, speed, distance, s["shift.gear"].to_numpy(),
+                     s["engine.speed"].to_numpy(), run.shift_events)
