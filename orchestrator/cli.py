@@ -61,8 +61,10 @@ def command_run(args: argparse.Namespace) -> int:
 def command_export(args: argparse.Namespace) -> int:
     from orchestrator.export import export_fmus
 
-    for path in export_fmus(Path(args.out)):
-        print(f"wrote {path}")
+    versions = {"2": [("2.0", "")], "3": [("3.0", "fmi3")], "both": [("2.0", ""), ("3.0", "fmi3")]}[args.fmi]
+    for version, folder in versions:
+        for path in export_fmus(Path(args.out) / folder, fmi_version=version):
+            print(f"wrote {path} (FMI {version})")
     return 0
 
 
@@ -205,6 +207,8 @@ def parser() -> argparse.ArgumentParser:
     export = commands.add_parser("export", help="export the Modelica plant to FMUs")
     export.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "fmus"),
                         help="folder for the FMUs (default: the project's fmus/)")
+    export.add_argument("--fmi", choices=("2", "3", "both"), default="both",
+                        help="FMI version: 2.0 FMUs into the folder, 3.0 FMUs into its fmi3/ (default: both)")
     export.set_defaults(handler=command_export)
 
     bench = commands.add_parser("bench", help="time the orchestrator against a hand-written fmpy loop")

@@ -1,7 +1,8 @@
 """Modelica -> FMU export: the tool that writes fmus/.
 
-``export_fmus`` turns each plant block of ``modelica/Driveline`` into an FMI 2.0
-co-simulation FMU. Needs the ``export`` extra (pymoca, CasADi) and gcc.
+``export_fmus`` turns each plant block of ``modelica/Driveline`` into an FMI 2.0 or 3.0
+co-simulation FMU (``fmus/`` and ``fmus/fmi3/``). Needs the ``export`` extra (pymoca,
+CasADi) and gcc.
 """
 
 from __future__ import annotations
@@ -11,12 +12,13 @@ from pathlib import Path
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 PACKAGE_DIR = PROJECT_ROOT / "modelica" / "Driveline"
 FMU_DIR = PROJECT_ROOT / "fmus"
+FMU3_DIR = FMU_DIR / "fmi3"
 BLOCKS = ("Engine", "TorqueConverter", "Vehicle")
 
 
 def export_fmus(out_dir: Path = FMU_DIR, package_dir: Path = PACKAGE_DIR,
-                blocks: tuple[str, ...] = BLOCKS) -> list[Path]:
-    """Export one FMU per block into ``out_dir``; return their paths."""
+                blocks: tuple[str, ...] = BLOCKS, fmi_version: str = "2.0") -> list[Path]:
+    """Export one FMI ``fmi_version`` ("2.0" or "3.0") FMU per block into ``out_dir``; return their paths."""
     from orchestrator.export.fmu import build_fmu, source_checksum
     from orchestrator.export.modelica import load_explicit_model
 
@@ -25,5 +27,5 @@ def export_fmus(out_dir: Path = FMU_DIR, package_dir: Path = PACKAGE_DIR,
     for block in blocks:
         model = load_explicit_model(str(package_dir), block)
         paths.append(build_fmu(model, Path(out_dir) / f"{block}.fmu", checksum,
-                               f"{package_dir.name}.{block}"))
+                               f"{package_dir.name}.{block}", fmi_version))
     return paths

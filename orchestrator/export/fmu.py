@@ -1,4 +1,8 @@
-"""Explicit model -> FMI 2.0 Co-Simulation FMU (C sources, model description, binary).
+"""Explicit model -> FMI 2.0 or 3.0 Co-Simulation FMU (C sources, model description, binary).
+
+Both versions wrap the same generated model code and the same model core
+(``runtime/model_core.c``) in a thin binding (``runtime/fmi2.c``, ``runtime/fmi3.c``); this
+module writes the FMI 2.0 model description, ``orchestrator.export.fmi3`` the FMI 3.0 one.
 
 The FMU carries its C sources and a ``buildDescription.xml`` so that ``fmpy compile``
 or any FMI tool can rebuild it for another platform. Everything written depends only on
@@ -13,6 +17,7 @@ import subprocess
 import tempfile
 import uuid
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -36,7 +41,28 @@ BASE_UNITS = {
 #: display units offered to tools: unit -> (display unit, factor) with display = factor * value
 DISPLAY_UNITS = {"rad/s": ("rpm", 30 / 3.141592653589793), "m/s": ("km/h", 3.6),
                  "kg/s": ("g/s", 1000.0), "W": ("kW", 1e-3), "rad": ("deg", 180 / 3.141592653589793)}
-FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+CORE_SOURCES = ("model_core.c", "model_core.h")
+
+
+@dataclass(frozen=True)
+class FmiTarget:
+    """What differs between the FMI versions of an FMU: binding, headers, binary folder."""
+
+    version: str
+    binding: str
+    headers: tuple[str, ...]
+    platform: str
+
+    @property
+    def c_files(self) -> tuple[str, ...]:
+        return (self.binding, "model_core.c", "model_functions.c")
+
+
+TARGETS = {
+    "2.0": FmiTarget("2.0", "fmi2.c", ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"), "linux64"),
+    "3.0": FmiTarget("3.0", "fmi3.c", ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
+                     "x86_64-linux"),
+}
 
 
 class FmuBuildError(RuntimeError):
@@ -51,28 +77,32 @@ def source_checksum(package_dir: Path) -> str:
     return digest.hexdigest()
 
 
-def build_fmu(model: ExplicitModel, out_path: Path, checksum: str, qualified_name: str) -> Path:
-    """Write ``out_path`` (an .fmu) for ``model``; return the path."""
+def build_fmu(model: ExplicitModel, out_path: Path, checksum: str, qualified_name: str,
+              fmi_version: str = "2.0") -> Path:
+    """Write ``out_path`` (an FMI ``fmi_version`` .fmu) for ``model``; return the path."""
+    target = TARGETS[fmi_version]
     identifier = model.name
     variables = _layout(model)
+    describe = _model_description if fmi_version == "2.0" else _fmi3_description()
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         sources = root / "sources"
         sources.mkdir()
         _generate_functions(model, sources)
-        shutil.copy(RUNTIME / "fmi2.c", sources / "fmi2.c")
         headers = Path(__import__("fmpy").__file__).parent / "c-code"
-        for header in FMI_HEADERS:
+        for name in (target.binding, *CORE_SOURCES):
+            shutil.copy(RUNTIME / name, sources / name)
+        for header in target.headers:
             shutil.copy(headers / header, sources / header)
-        c_code = (sources / "model_functions.c").read_bytes() + (sources / "fmi2.c").read_bytes()
-        description = _model_description(model, variables, identifier, checksum, qualified_name, "@GUID@")
+        c_code = b"".join((sources / name).read_bytes() for name in (*target.c_files, "model_core.h"))
+        description = describe(model, variables, identifier, checksum, qualified_name, "@GUID@")
         guid = "{" + str(uuid.UUID(hashlib.sha256(description.encode() + c_code).hexdigest()[:32])) + "}"
         (sources / "model.h").write_text(_model_header(model, variables, identifier, guid))
-        (sources / "buildDescription.xml").write_text(_build_description(identifier))
+        (sources / "buildDescription.xml").write_text(_build_description(identifier, target))
         (root / "modelDescription.xml").write_text(description.replace("@GUID@", guid))
-        binary = root / "binaries" / "linux64" / f"{identifier}.so"
+        binary = root / "binaries" / target.platform / f"{identifier}.so"
         binary.parent.mkdir(parents=True)
-        _compile(sources, binary)
+        _compile(sources, binary, target)
         out_path.parent.mkdir(parents=True, exist_ok=True)
         partial = out_path.with_suffix(".fmu.partial")
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
@@ -85,8 +115,13 @@ def build_fmu(model: ExplicitModel, out_path: Path, checksum: str, qualified_nam
     return out_path
 
 
+def _fmi3_description():
+    from orchestrator.export.fmi3 import model_description  # it builds on this module's helpers
+    return model_description
+
+
 def _layout(model: ExplicitModel) -> list[Variable]:
-    """All variables in value-reference order (see runtime/fmi2.c)."""
+    """All variables in value-reference order (see runtime/model_core.h)."""
     step = Variable("internalStepSize", "parameter", "Real", "s",
                     "Largest RK4 sub-step of the internal integrator", DEFAULT_INTERNAL_STEP, 1e-9, None)
     output_names = {v.name for v in model.outputs}
@@ -164,13 +199,13 @@ static const int BREAKPOINT_GROUPS[N_BREAKPOINT_GROUPS + 1][2] = {{{", ".join(f"
 """
 
 
-def _build_description(identifier: str) -> str:
+def _build_description(identifier: str, target: FmiTarget) -> str:
+    files = "\n".join(f'      <SourceFile name="{name}"/>' for name in target.c_files)
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiBuildDescription fmiVersion="3.0">
   <BuildConfiguration modelIdentifier="{identifier}">
     <SourceFileSet language="C99">
-      <SourceFile name="fmi2.c"/>
-      <SourceFile name="model_functions.c"/>
+{files}
     </SourceFileSet>
     <Library name="m"/>
   </BuildConfiguration>
@@ -178,10 +213,9 @@ def _build_description(identifier: str) -> str:
 """
 
 
-def _compile(sources: Path, binary: Path) -> None:
-    command = ["gcc", "-shared", "-fPIC", "-O2", "-std=c99", "-DFMI2_FUNCTION_PREFIX=",
-               f"-I{sources}", str(sources / "fmi2.c"), str(sources / "model_functions.c"),
-               "-o", str(binary), "-lm"]
+def _compile(sources: Path, binary: Path, target: FmiTarget) -> None:
+    command = ["gcc", "-shared", "-fPIC", "-O2", "-std=c99", "-DFMI2_FUNCTION_PREFIX=", f"-I{sources}",
+               *[str(sources / name) for name in target.c_files], "-o", str(binary), "-lm"]
     try:
         result = subprocess.run(command, capture_output=True, text=True)
     except FileNotFoundError:
@@ -190,7 +224,12 @@ def _compile(sources: Path, binary: Path) -> None:
         raise FmuBuildError(f"compiling {binary.name} failed:\n{result.stderr}")
 
 
-def _scalar_variable(v: Variable, vr: int) -> str:
+def variable_attributes(v: Variable, derivative_of: int | None) -> tuple[str, list[str]]:
+    """Causality, variability and initial of ``v``; and its unit, start, min, max and derivative.
+
+    ``derivative_of`` is the number (FMI 2 index, FMI 3 value reference) of the state
+    ``v`` is the derivative of.
+    """
     if v.causality == "parameter":
         attributes = 'causality="parameter" variability="fixed" initial="exact"'
     elif v.causality == "input":
@@ -198,7 +237,6 @@ def _scalar_variable(v: Variable, vr: int) -> str:
         attributes = f'causality="input" variability="{variability}"'
     else:
         attributes = f'causality="{v.causality}" variability="continuous" initial="calculated"'
-    element = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean"}[v.type]
     details = []
     if v.type == "Real" and v.unit:
         details.append(f"unit={quoteattr(v.unit)}")
@@ -214,14 +252,36 @@ def _scalar_variable(v: Variable, vr: int) -> str:
             value = getattr(v, bound)
             if value is not None:
                 details.append(f'{bound}="{int(value) if v.type == "Integer" else repr(float(value))}"')
-    if v.name.startswith("der("):
-        details.append(f'derivative="@DER_{v.name[4:-1]}@"')
+    if derivative_of is not None:
+        details.append(f'derivative="{derivative_of}"')
+    return attributes, details
+
+
+def model_structure(model: ExplicitModel) -> tuple[list[tuple[str, list[str]]], list[tuple[str, list[str]]]]:
+    """Each output and each state derivative with the variables (inputs, states) it depends on."""
+    def state(name):
+        return model.state_outputs.get(name, name)
+
+    outputs = [(v.name, [*model.output_dependencies[v.name], *map(state, model.output_state_dependencies[v.name])])
+               for v in model.outputs]
+    derivatives = [(f"der({s.name})", [*inputs, *map(state, states)])
+                   for s, (inputs, states) in zip(model.states, model.derivative_dependencies)]
+    return outputs, derivatives
+
+
+def derivative_targets(model: ExplicitModel) -> dict[str, str]:
+    """Derivative variable name -> name of the variable holding its state."""
+    return {f"der({s.name})": model.state_outputs.get(s.name, s.name) for s in model.states}
+
+
+def _scalar_variable(v: Variable, vr: int, derivative_of: int | None) -> str:
+    attributes, details = variable_attributes(v, derivative_of)
     return (f'    <ScalarVariable name={quoteattr(v.name)} valueReference="{vr}" {attributes}'
-            f' description={quoteattr(v.description)}>\n      <{element} {" ".join(details)}/>\n'
+            f' description={quoteattr(v.description)}>\n      <{v.type} {" ".join(details)}/>\n'
             f'    </ScalarVariable>')
 
 
-def _unit_definitions(variables: list[Variable]) -> str:
+def unit_definitions(variables: list[Variable]) -> str:
     units = sorted({v.unit for v in variables if v.type == "Real" and v.unit})
     lines = []
     for unit in units:
@@ -238,48 +298,40 @@ def _unit_definitions(variables: list[Variable]) -> str:
 def _model_description(model: ExplicitModel, variables: list[Variable], identifier: str, checksum: str,
                        qualified_name: str, guid: str) -> str:
     index = {v.name: i + 1 for i, v in enumerate(variables)}
-    body = "\n".join(_scalar_variable(v, vr) for vr, v in enumerate(variables))
-    for state in model.states:
-        body = body.replace(f"@DER_{state.name}@", str(index[model.state_outputs.get(state.name, state.name)]))
+    states = derivative_targets(model)
+    body = "\n".join(_scalar_variable(v, vr, index[states[v.name]] if v.name in states else None)
+                     for vr, v in enumerate(variables))
+    output_unknowns, derivative_unknowns = model_structure(model)
 
-    def state_index(name):
-        return index[model.state_outputs.get(name, name)]
+    def unknowns(entries):
+        return "".join(f'      <Unknown index="{index[name]}" dependencies="'
+                       + " ".join(str(i) for i in sorted(index[n] for n in depends)) + '"/>\n'
+                       for name, depends in entries)
 
-    outputs = "\n".join(
-        f'      <Unknown index="{index[v.name]}" dependencies="'
-        + " ".join(str(i) for i in sorted([index[n] for n in model.output_dependencies[v.name]]
-                                           + [state_index(n) for n in model.output_state_dependencies[v.name]]))
-        + '"/>' for v in model.outputs)
-    derivatives = "".join(
-        f'      <Unknown index="{index[f"der({s.name})"]}" dependencies="'
-        + " ".join(str(i) for i in sorted([index[n] for n in inputs] + [state_index(n) for n in states]))
-        + '"/>\n' for s, (inputs, states) in zip(model.states, model.derivative_dependencies))
+    outputs = unknowns(output_unknowns).rstrip("\n")
+    derivatives = unknowns(derivative_unknowns)
     derivatives = f"    <Derivatives>\n{derivatives}    </Derivatives>\n" if derivatives else ""
     initial = "\n".join(f'      <Unknown index="{index[v.name]}"/>'
                         for v in variables if v.causality in ("output", "local"))
-    versions = f"pymoca {_version('pymoca')}, CasADi {ca.__version__}"
+    source_files = "\n".join(f'      <File name="{name}"/>' for name in TARGETS["2.0"].c_files)
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="{qualified_name}" guid="{guid}"
   description={quoteattr(model.description)}
-  generationTool="driveline {orchestrator.__version__} ({versions})"
+  generationTool="{generation_tool()}"
   variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="{identifier}" canHandleVariableCommunicationStepSize="true"
     canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true">
     <SourceFiles>
-      <File name="fmi2.c"/>
-      <File name="model_functions.c"/>
+{source_files}
     </SourceFiles>
   </CoSimulation>
   <UnitDefinitions>
-{_unit_definitions(variables)}
+{unit_definitions(variables)}
   </UnitDefinitions>
-  <LogCategories>
-    <Category name="logStatusError" description="Errors: bad inputs, parameters or non-finite results"/>
-  </LogCategories>
-  <DefaultExperiment startTime="0" stepSize="0.01"/>
+{COMMON_ELEMENTS}
   <VendorAnnotations>
     <Tool name="driveline">
-      <Source package="modelica/Driveline" sha256="{checksum}"/>
+      {source_annotation(checksum)}
     </Tool>
   </VendorAnnotations>
   <ModelVariables>
@@ -295,6 +347,22 @@ def _model_description(model: ExplicitModel, variables: list[Variable], identifi
   </ModelStructure>
 </fmiModelDescription>
 """
+
+
+def generation_tool() -> str:
+    return f"driveline {orchestrator.__version__} (pymoca {_version('pymoca')}, CasADi {ca.__version__})"
+
+
+#: log categories and default experiment, the same in FMI 2 and 3
+COMMON_ELEMENTS = """  <LogCategories>
+    <Category name="logStatusError" description="Errors: bad inputs, parameters or non-finite results"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stepSize="0.01"/>"""
+
+
+def source_annotation(checksum: str) -> str:
+    """The tool annotation that records which Modelica sources the FMU was exported from."""
+    return f'<Source package="modelica/Driveline" sha256="{checksum}"/>'
 
 
 def _version(package: str) -> str:
