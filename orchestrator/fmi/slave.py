@@ -1,7 +1,9 @@
-"""An FMI 2.0 co-simulation FMU as a component, stepped through fmpy.
+"""An FMI 2.0 or 3.0 co-simulation FMU as a component, stepped through fmpy.
 
 The model description is read once; names are resolved to value references once; the
-hot path calls the FMU's C functions directly with pre-allocated ctypes buffers.
+hot path calls the FMU's C functions directly with pre-allocated ctypes buffers. What
+differs between the FMI versions (fmpy class, type names, C signatures, binary folder)
+lives in a small binding object, ``_Fmi2`` or ``_Fmi3``.
 """
 
 from __future__ import annotations
@@ -10,17 +12,23 @@ import ctypes
 import difflib
 import shutil
 from collections.abc import Mapping
+from functools import partial
 from pathlib import Path
 
 import numpy as np
-from fmpy import read_model_description
+from fmpy import platform_tuple, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+from fmpy.fmi3 import FMU3Slave
 
 from orchestrator.component import Component, Port
 from orchestrator.fmi.archive import check_archive, extract
 
-STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+#: FMI status labels; the last one stands for an FMI 3 doStep that set terminateSimulation
+STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending", "a request to terminate the simulation")
+TERMINATE_REQUESTED = len(STATUS) - 1
+#: the port kind of each FMI 2 and FMI 3 variable type the slave can exchange
+KINDS = {"Real": "Real", "Float64": "Real", "Integer": "Integer", "Int32": "Integer", "Boolean": "Boolean"}
 
 
 class FmuError(RuntimeError):
@@ -28,7 +36,7 @@ class FmuError(RuntimeError):
 
 
 def _unit(variable) -> str:
-    if variable.type != "Real":
+    if KINDS[variable.type] != "Real":
         return "1"
     unit = variable.unit or (variable.declaredType.unit if variable.declaredType else None)
     return unit or "1"
@@ -38,7 +46,7 @@ def _port(variable) -> Port:
     start = variable.start
     if isinstance(start, str):
         start = {"true": 1.0, "false": 0.0}.get(start.lower(), start)
-    return Port(variable.name, _unit(variable), variable.description or "", variable.type,
+    return Port(variable.name, _unit(variable), variable.description or "", KINDS[variable.type],
                 float(start) if start is not None else 0.0)
 
 
@@ -49,14 +57,87 @@ class _Buffer:
     says they are all of them, in order, so no gather or scatter is needed.
     """
 
-    def __init__(self, variables, positions, kind, n_ports):
-        ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}[kind]
+    def __init__(self, variables, positions, kind, n_ports, ctype, dtype):
         self.positions = np.asarray(positions, dtype=np.intp)
         self.whole = kind == "Real" and list(positions) == list(range(n_ports))
         self.count = len(variables)
         self.vrs = (ctypes.c_uint * max(self.count, 1))(*[v.valueReference for v in variables])
-        self.values = np.zeros(max(self.count, 1), dtype=np.float64 if kind == "Real" else np.int32)
+        self.values = np.zeros(max(self.count, 1), dtype=dtype)
         self.pointer = self.values.ctypes.data_as(ctypes.POINTER(ctype))
+
+
+class _Fmi2:
+    """FMI 2.0 calls: fmpy's FMU2Slave, Real/Integer/Boolean, binaries/linux64."""
+
+    slave_class = FMU2Slave
+    prefix = "fmi2"
+    platform = "linux64"
+    #: port kind -> (FMI type name, ctypes type, numpy dtype)
+    types = {"Real": ("Real", ctypes.c_double, np.float64), "Integer": ("Integer", ctypes.c_int, np.int32),
+             "Boolean": ("Boolean", ctypes.c_int, np.int32)}
+    #: whether get/set calls take the number of values after the values (FMI 3 does, for arrays)
+    counts_values = False
+
+    def __init__(self, description, folder: Path, name: str, log):
+        self.fmu = self.slave_class(guid=description.guid, unzipDirectory=str(folder),
+                                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName=name)
+        self._log = log
+
+    def instantiate(self) -> None:
+        from fmpy import calloc, free
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, instance, status, category, text: self._log(status, text))
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks = callbacks  # kept alive as long as the instance
+        self.fmu.instantiate(callbacks=callbacks)
+
+    def initialization(self, start_time: float) -> list:
+        return [("setupExperiment", lambda: self.fmu.setupExperiment(startTime=start_time)),
+                ("enterInitializationMode", self.fmu.enterInitializationMode)]
+
+    def transfer(self, verb: str, kind: str, buffer: _Buffer):
+        """``fmi<N>Set<Type>``/``fmi<N>Get<Type>`` of ``buffer``, as a call without arguments."""
+        function = getattr(self.fmu.dll, f"{self.prefix}{verb}{self.types[kind][0]}")
+        counts = (buffer.count,) if self.counts_values else ()
+        return partial(function, self.fmu.component, buffer.vrs, buffer.count, buffer.pointer, *counts)
+
+    def stepper(self):
+        do_step, component = self.fmu.dll.fmi2DoStep, self.fmu.component
+        return lambda time, step_size: do_step(component, time, step_size, 1)
+
+
+class _Fmi3(_Fmi2):
+    """FMI 3.0 calls: fmpy's FMU3Slave, Float64/Int32/Boolean, no event mode, binaries/<arch>-<os>."""
+
+    slave_class = FMU3Slave
+    prefix = "fmi3"
+    platform = platform_tuple
+    types = {"Real": ("Float64", ctypes.c_double, np.float64), "Integer": ("Int32", ctypes.c_int32, np.int32),
+             "Boolean": ("Boolean", ctypes.c_bool, np.bool_)}
+    counts_values = True
+
+    def instantiate(self) -> None:
+        self.fmu.instantiate(eventModeUsed=False, earlyReturnAllowed=False,
+                             logMessage=lambda env, status, category, text: self._log(status, text))
+
+    def initialization(self, start_time: float) -> list:
+        return [("enterInitializationMode", lambda: self.fmu.enterInitializationMode(startTime=start_time))]
+
+    def stepper(self):
+        do_step, component = self.fmu.dll.fmi3DoStep, self.fmu.component
+        terminate = ctypes.c_bool()
+        event, stop, early = (ctypes.pointer(flag) for flag in (ctypes.c_bool(), terminate, ctypes.c_bool()))
+        last = ctypes.pointer(ctypes.c_double())
+
+        def step(time: float, step_size: float) -> int:
+            status = do_step(component, time, step_size, True, event, stop, early, last)
+            return TERMINATE_REQUESTED if terminate.value and status <= 1 else status
+        return step
+
+
+BINDINGS = {"2.0": _Fmi2, "3.0": _Fmi3}
 
 
 class FmuSlave(Component):
@@ -76,16 +157,12 @@ class FmuSlave(Component):
             description = read_model_description(str(self.path), validate=False)
         except Exception as error:
             raise FmuError(f"{self.path}: cannot read modelDescription.xml: {error}") from None
-        if description.coSimulation is None:
-            raise FmuError(f"{self.path}: a model-exchange-only FMU; component {name!r} needs a "
-                           "co-simulation FMU (export it with co-simulation enabled)")
-        if description.fmiVersion != "2.0":
-            raise FmuError(f"{self.path}: FMI {description.fmiVersion} is not supported yet; use an FMI 2.0 "
-                           "co-simulation FMU")
+        self._binding_type = self._binding_for(description)
         self.description = description
         self.variables = {v.name: v for v in description.modelVariables}
         inputs = [v for v in description.modelVariables if v.causality == "input"]
         outputs = [v for v in description.modelVariables if v.causality == "output"]
+        self._check_port_types(inputs + outputs)
         self.inputs = tuple(_port(v) for v in inputs)
         self.outputs = tuple(_port(v) for v in outputs)
         input_names = tuple(v.name for v in inputs)
@@ -98,9 +175,27 @@ class FmuSlave(Component):
         self._in = self._buffers(inputs)
         self._out = self._buffers(outputs)
         self._y = np.zeros(len(outputs))
-        self._fmu: FMU2Slave | None = None
+        self._fmu: FMU2Slave | FMU3Slave | None = None
         self._folder: Path | None = None
         self._messages: list[str] = []
+
+    def _binding_for(self, description) -> type[_Fmi2]:
+        version = "3.0" if description.fmiVersion.startswith("3.") else description.fmiVersion
+        if version not in BINDINGS:
+            raise FmuError(f"{self.path}: FMI {description.fmiVersion} is not supported; use an FMI 2.0 or 3.0 "
+                           "co-simulation FMU")
+        if description.coSimulation is None:
+            only = ("scheduled-execution-only" if getattr(description, "scheduledExecution", None)
+                    and description.modelExchange is None else "model-exchange-only")
+            raise FmuError(f"{self.path}: a {only} FMU; component {self.name!r} needs a "
+                           "co-simulation FMU (export it with co-simulation enabled)")
+        return BINDINGS[version]
+
+    def _check_port_types(self, variables) -> None:
+        for v in variables:
+            if v.type not in KINDS:
+                raise FmuError(f"{self.path}: {v.causality} {v.name!r} of component {self.name!r} is of type "
+                               f"{v.type}; ports must be Real, Integer or Boolean (FMI 3: Float64, Int32, Boolean)")
 
     def _checked_parameters(self, parameters: Mapping[str, float]) -> dict[str, float]:
         for key in parameters:
@@ -114,14 +209,13 @@ class FmuSlave(Component):
                                f"{variable.variability} {variable.causality}, not a settable parameter")
         return dict(parameters)
 
-    @staticmethod
-    def _buffers(variables) -> list[tuple[str, _Buffer]]:
+    def _buffers(self, variables) -> list[tuple[str, _Buffer]]:
         groups = []
-        for kind in ("Real", "Integer", "Boolean"):
-            picked = [(i, v) for i, v in enumerate(variables) if v.type == kind]
+        for kind, (_, ctype, dtype) in self._binding_type.types.items():
+            picked = [(i, v) for i, v in enumerate(variables) if KINDS[v.type] == kind]
             if picked:
                 groups.append((kind, _Buffer([v for _, v in picked], [i for i, _ in picked], kind,
-                                             len(variables))))
+                                             len(variables), ctype, dtype)))
         return groups
 
     # -- lifecycle ---------------------------------------------------------------------
@@ -129,38 +223,27 @@ class FmuSlave(Component):
     def initialize(self, start_time: float) -> None:
         self._folder = extract(self.path)
         description = self.description
-        binary = self._folder / "binaries" / "linux64" / f"{description.coSimulation.modelIdentifier}.so"
+        platform = self._binding_type.platform
+        binary = self._folder / "binaries" / platform / f"{description.coSimulation.modelIdentifier}.so"
         if not binary.exists():
-            raise FmuError(f"{self.path}: no binary for linux64 in the FMU; rebuild it from its sources "
+            raise FmuError(f"{self.path}: no binary for {platform} in the FMU; rebuild it from its sources "
                            f"with 'fmpy compile {self.path}'")
-        self._fmu = FMU2Slave(guid=description.guid, unzipDirectory=str(self._folder),
-                              modelIdentifier=description.coSimulation.modelIdentifier, instanceName=self.name)
-        self._callbacks = self._make_callbacks()
-        self._checked("instantiate", lambda: self._fmu.instantiate(callbacks=self._callbacks))
+        binding = self._binding_type(description, self._folder, self.name, self._log)
+        self._fmu = binding.fmu
+        self._checked("instantiate", binding.instantiate)
         for key, value in self.parameters.items():
             self._set_by_name(key, value)
-        self._checked("setupExperiment", lambda: self._fmu.setupExperiment(startTime=start_time))
-        self._checked("enterInitializationMode", self._fmu.enterInitializationMode)
+        for what, call in binding.initialization(start_time):
+            self._checked(what, call)
         self._checked("exitInitializationMode", self._fmu.exitInitializationMode)
-        dll = self._fmu.dll
-        self._component = self._fmu.component
-        self._do_step = dll.fmi2DoStep
-        self._setters = [(getattr(dll, f"fmi2Set{kind}"), buffer) for kind, buffer in self._in]
-        self._getters = [(getattr(dll, f"fmi2Get{kind}"), buffer) for kind, buffer in self._out]
+        self._step = binding.stepper()
+        self._setters = [(binding.transfer("Set", kind, buffer), buffer) for kind, buffer in self._in]
+        self._getters = [(binding.transfer("Get", kind, buffer), buffer) for kind, buffer in self._out]
 
-    def _make_callbacks(self) -> fmi2CallbackFunctions:
-        from fmpy import calloc, free
-
-        def logger(environment, instance, status, category, message):
-            text = message.decode("utf-8", "replace") if message else ""
-            self._messages.append(f"[{STATUS[status] if 0 <= status < len(STATUS) else status}] {text}")
-            del self._messages[:-20]
-
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        return callbacks
+    def _log(self, status: int, message: bytes | None) -> None:
+        text = message.decode("utf-8", "replace") if message else ""
+        self._messages.append(f"[{STATUS[status] if 0 <= status < len(STATUS) else status}] {text}")
+        del self._messages[:-20]
 
     def _checked(self, what: str, call) -> None:
         try:
@@ -174,11 +257,14 @@ class FmuSlave(Component):
 
     def _set_by_name(self, name: str, value: float) -> None:
         variable = self.variables[name]
-        fmu = self._fmu
-        setter = {"Real": lambda: fmu.setReal([variable.valueReference], [float(value)]),
-                  "Integer": lambda: fmu.setInteger([variable.valueReference], [int(round(value))]),
-                  "Boolean": lambda: fmu.setBoolean([variable.valueReference], [bool(value)])}[variable.type]
-        self._checked(f"setting parameter {name} = {value}", setter)
+        kind = KINDS.get(variable.type)
+        if kind is None:
+            raise FmuError(f"{self.path}: parameter {name!r} of component {self.name!r} is of type {variable.type}; "
+                           "only Real, Integer and Boolean parameters (FMI 3: Float64, Int32, Boolean) can be set")
+        convert = {"Real": float, "Integer": lambda x: int(round(x)), "Boolean": bool}[kind]
+        setter = getattr(self._fmu, f"set{self._binding_type.types[kind][0]}")
+        self._checked(f"setting parameter {name} = {value}",
+                      lambda: setter([variable.valueReference], [convert(value)]))
 
     def terminate(self) -> None:
         fmu, self._fmu = self._fmu, None
@@ -195,21 +281,21 @@ class FmuSlave(Component):
     # -- hot path ----------------------------------------------------------------------
 
     def set_inputs(self, values: np.ndarray) -> None:
-        for function, buffer in self._setters:
+        for call, buffer in self._setters:
             buffer.values[:buffer.count] = values if buffer.whole else values[buffer.positions]
-            status = function(self._component, buffer.vrs, buffer.count, buffer.pointer)
+            status = call()
             if status > 1:
                 self._fail("setting inputs", status)
 
     def step(self, time: float, step_size: float) -> None:
-        status = self._do_step(self._component, time, step_size, 1)
+        status = self._step(time, step_size)
         if status > 1:
             self._fail(f"doStep at t = {time:g} s", status)
 
     def get_outputs(self) -> np.ndarray:
         y = self._y
-        for function, buffer in self._getters:
-            status = function(self._component, buffer.vrs, buffer.count, buffer.pointer)
+        for call, buffer in self._getters:
+            status = call()
             if status > 1:
                 self._fail("getting outputs", status)
             if buffer.whole:
