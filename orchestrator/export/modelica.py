@@ -41,7 +41,7 @@ class Variable:
 
 @dataclass
 class ExplicitModel:
-    """x' = f(p, u, x), y = g(p, u, x), x(0) = x0(p), as CasADi SX functions."""
+    """x' = f(p, u, x), y = g(p, u, x), x(0) = x0(p), as expanded (SX) CasADi functions."""
 
     name: str
     description: str
@@ -60,7 +60,6 @@ class ExplicitModel:
     derivative_dependencies: list[tuple[list[str], list[str]]] = field(default_factory=list)
     #: parameter name groups that are table breakpoints (must be strictly increasing)
     breakpoints: list[list[str]] = field(default_factory=list)
-    state_outputs: dict[str, str] = field(default_factory=dict)  # state name -> output name
 
 
 def _patch_casadi():
@@ -225,7 +224,7 @@ def _make_explicit(model, source_class, flat_class, breakpoint_args) -> Explicit
 
     alg_names = [v.symbol.name() for v in model.alg_states]
     state_names = [v.symbol.name() for v in model.states]
-    outputs, output_exprs, state_outputs = [], [], {}
+    outputs, output_exprs = [], []
     for name in output_names:
         if name in alg_names:
             expr = z_expr[alg_names.index(name)]
@@ -233,21 +232,19 @@ def _make_explicit(model, source_class, flat_class, breakpoint_args) -> Explicit
         elif name in state_names:
             expr = x[state_names.index(name)]
             outputs.append(describe(name, "output", float))
-            state_outputs[name] = name
         else:
             raise ModelicaExportError(f"output {name} is neither computed nor a state")
         output_exprs.append(expr)
     y = ca.vertcat(*output_exprs)
 
     x0 = ca.vertcat(*[ca.MX(v.start) for v in model.states])
-    derivatives = _expanded("derivatives", [p, u, x], [xdot_expr])
-    output_function = _expanded("outputs", [p, u, x], [y])
-    initial_states = _expanded("initial_states", [p], [x0])
+    derivatives = ca.Function("derivatives", [p, u, x], [xdot_expr]).expand()
+    output_function = ca.Function("outputs", [p, u, x], [y]).expand()
+    initial_states = ca.Function("initial_states", [p], [x0]).expand()
     model_out = ExplicitModel(
         name=source_class.name, description=source_class.comment or "",
         parameters=parameters, inputs=inputs, outputs=outputs, states=states,
         derivatives=derivatives, output_function=output_function, initial_states=initial_states,
-        state_outputs=state_outputs,
     )
     _dependencies(model_out)
     parameter_names = {v.name for v in parameters}
@@ -256,10 +253,6 @@ def _make_explicit(model, source_class, flat_class, breakpoint_args) -> Explicit
         if names and set(names) <= parameter_names and names not in model_out.breakpoints:
             model_out.breakpoints.append(names)
     return model_out
-
-
-def _expanded(name: str, inputs: list, outputs: list) -> ca.Function:
-    return ca.Function(name, inputs, outputs).expand()
 
 
 def _solve_affine_blocks(residual: ca.MX, unknowns: ca.MX, knowns: list) -> ca.SX:
