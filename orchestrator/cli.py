@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from orchestrator.analysis.metrics import format_table
+from orchestrator.analysis.metrics import format_table, shift_times
 from orchestrator.cycles import CycleError, list_cycles
 from orchestrator.fmi import FmuArchiveError, FmuError
 from orchestrator.master import SimulationError
@@ -35,7 +35,8 @@ def command_run(args: argparse.Namespace) -> int:
     from orchestrator.run import RunConfig, run_cycle
 
     config = RunConfig(vehicle=args.vehicle, cycle=args.cycle, schedule=args.schedule, step_size=args.step,
-                       algorithm=args.algorithm, fmus=_parse_fmu_overrides(args.fmu))
+                       algorithm=args.algorithm, fmus=_parse_fmu_overrides(args.fmu), inputs=args.inputs,
+                       reference=args.reference)
     out_dir = Path(args.out)
     try:
         output = run_cycle(config)
@@ -48,10 +49,20 @@ def command_run(args: argparse.Namespace) -> int:
     result = output.result
     for name in ("result.csv", "result.parquet", "result.mat"):
         result.write(out_dir / name)
+    plots = [] if args.no_plots else plot_drive_cycle(result, out_dir)
+    plant = "monolithic reference" if config.reference else "co-simulation"
+    if output.metrics is None:
+        print(f"{config.vehicle} car playing {config.inputs} open loop ({plant}), macro step {config.step_size} s")
+        times, from_gears, to_gears = shift_times(result.signals["time"].to_numpy(), result.signals["gear"].to_numpy())
+        for time, from_gear, to_gear in zip(times, from_gears, to_gears):
+            print(f"  {time:8.2f} s  gear {from_gear:.0f} -> {to_gear:.0f}")
+        print(f"wall time {result.metadata['wall_time_s']:.2f} s; results in {out_dir}/ "
+              f"(result.csv, result.parquet, result.mat{', plots' if plots else ''})")
+        return 0
     metrics = {**output.metrics.to_dict(), "wall_time_s": result.metadata["wall_time_s"]}
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    plots = [] if args.no_plots else plot_drive_cycle(result, out_dir)
-    print(f"{config.vehicle} car on {config.cycle}, schedule {config.schedule}, macro step {config.step_size} s")
+    print(f"{config.vehicle} car on {config.cycle} ({plant}), schedule {config.schedule}, "
+          f"macro step {config.step_size} s")
     print(format_table(output.metrics))
     print(f"wall time {metrics['wall_time_s']:.2f} s; results in {out_dir}/ "
           f"(result.csv, result.parquet, result.mat, metrics.json{', plots' if plots else ''})")
@@ -81,6 +92,22 @@ def command_bench(args: argparse.Namespace) -> int:
         print(f"  hand-written fmpy   {figures['baseline_us_per_step']:8.1f} us per macro step")
         print(f"  ratio               {figures['ratio']:8.3f}")
     return 0
+
+
+def command_validate(args: argparse.Namespace) -> int:
+    from orchestrator.analysis.compare import (Tolerance, compare_files, format_table as comparison_table,
+                                               plot_comparison, read_signal_map)
+
+    signal_map = read_signal_map(args.signals) if args.signals else None
+    tolerance = Tolerance(args.abs_tol, args.rel_tol, args.time_tol)
+    hold = [name.strip() for name in args.hold.split(",") if name.strip()] if args.hold else ()
+    comparison = compare_files(args.result, args.baseline, tolerance, signal_map, hold)
+    print(f"{args.result} against baseline {args.baseline}")
+    print(comparison_table(comparison))
+    if args.plot:
+        paths = plot_comparison(comparison, args.plot)
+        print(f"{len(paths)} plot(s) in {args.plot}/")
+    return 0 if comparison.passed else 1
 
 
 def command_chart(args: argparse.Namespace) -> int:
@@ -202,6 +229,10 @@ def parser() -> argparse.ArgumentParser:
                      help="replace a plant FMU (engine, converter, vehicle)")
     run.add_argument("--out", default="out", help="folder for results and plots")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.add_argument("--inputs", metavar="FILE.csv", help="open loop: play throttle and brake traces (columns "
+                     "time_s,throttle_pct,brake in s, %%, lbf ft; or passing_manoeuvre) instead of a cycle")
+    run.add_argument("--reference", action="store_true",
+                     help="the monolithic reference plant (one ODE, solve_ivp) instead of the FMUs")
     run.set_defaults(handler=command_run)
 
     export = commands.add_parser("export", help="export the Modelica plant to FMUs")
@@ -216,6 +247,24 @@ def parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeats", type=int, default=3)
     bench.add_argument("--json", action="store_true", help="print the figures as JSON")
     bench.set_defaults(handler=command_bench)
+
+    validate = commands.add_parser(
+        "validate", help="compare a result with a baseline signal by signal (exit 0 pass, 1 fail, 2 error)",
+        description="Compare RESULT with BASELINE (CSV, Parquet or MAT, also a Simulink 'Structure with time' "
+        "export) on the common time range, the baseline interpolated onto the result's samples. A sample "
+        "passes if within max(abs_tol, rel_tol*|baseline|) of the baseline anywhere within +-time_tol.")
+    validate.add_argument("result", help="result file to check")
+    validate.add_argument("baseline", help="baseline file to check against")
+    validate.add_argument("--abs-tol", type=float, default=0.0, help="absolute tolerance, signal units (default 0)")
+    validate.add_argument("--rel-tol", type=float, default=0.0, help="relative tolerance, 1 (default 0)")
+    validate.add_argument("--time-tol", type=float, default=0.0, help="time tolerance, s (default 0)")
+    validate.add_argument("--signals", metavar="MAP", help="result_name=baseline_name,... or a TOML/JSON file "
+                          "of them (default: every signal name the two have in common)")
+    validate.add_argument("--hold", metavar="SIGNALS", help="result signals (comma-separated) whose baseline is "
+                          "held between samples (zero-order hold, for discrete signals like the gear) instead "
+                          "of interpolated linearly")
+    validate.add_argument("--plot", metavar="DIR", help="write one overlay plot per signal into DIR")
+    validate.set_defaults(handler=command_validate)
 
     chart = commands.add_parser("chart", help="print the shift controller's state machine (Mermaid)")
     chart.add_argument("--schedule", default="default")

@@ -1,0 +1,314 @@
+"""Signal-by-signal comparison of a result against a baseline, with Simulink Test style tolerances.
+
+Any two results (CSV, Parquet, MAT, including a Simulink "Structure with time" export) on any
+time grids: the baseline is interpolated onto the result's samples over the common time range,
+linearly, or for discrete signals named in ``hold`` (a gear) by zero-order hold as Simulink Test
+does for integer signals. Per signal: maximum absolute error, RMS error and RMS normalised by the
+baseline's range, and pass/fail against a tolerance tube like Simulink Test's baseline
+criteria: a result sample at time t passes if it lies within ``max(abs_tol, rel_tol * |b|)``
+of a baseline value ``b`` taken anywhere in ``[t - time_tol, t + time_tol]``.
+
+The tube is exact for the piecewise-linear (or piecewise-constant) baseline: along each segment
+``b - tol`` and ``b + tol`` are monotone, so their extremes over a window lie at its ends or at
+baseline samples inside it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import tomllib
+from collections.abc import Collection, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.results import Result, read_result
+
+
+class ComparisonError(ValueError):
+    """The two results cannot be compared; the message names the file and signal."""
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """Absolute (signal units), relative (1) and time (s) tolerances; all >= 0."""
+
+    abs_tol: float = 0.0
+    rel_tol: float = 0.0
+    time_tol: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("abs_tol", "rel_tol", "time_tol"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ComparisonError(f"{name} must be a finite number >= 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class SignalComparison:
+    """One signal of the result against one of the baseline, on the result's samples."""
+
+    name: str
+    baseline_name: str
+    time: np.ndarray  # s, result samples inside the common time range
+    values: np.ndarray
+    baseline: np.ndarray  # interpolated onto ``time``
+    lower: np.ndarray  # tolerance tube
+    upper: np.ndarray
+
+    @property
+    def error(self) -> np.ndarray:
+        return self.values - self.baseline
+
+    @property
+    def max_abs_error(self) -> float:
+        return float(np.max(np.abs(self.error)))
+
+    @property
+    def rms_error(self) -> float:
+        return float(np.sqrt(np.mean(self.error**2)))
+
+    @property
+    def nrmse(self) -> float:
+        """RMS error over the baseline's range (max - min); NaN for a constant baseline."""
+        span = float(np.ptp(self.baseline))
+        return self.rms_error / span if span > 0 else math.nan
+
+    @property
+    def failed(self) -> np.ndarray:
+        """Mask of the samples outside the tube."""
+        return (self.values < self.lower) | (self.values > self.upper)
+
+    @property
+    def passed(self) -> bool:
+        return not bool(np.any(self.failed))
+
+    @property
+    def first_failure_s(self) -> float | None:
+        index = np.flatnonzero(self.failed)
+        return float(self.time[index[0]]) if index.size else None
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Every compared signal; passes when all do."""
+
+    result_path: str
+    baseline_path: str
+    tolerance: Tolerance
+    signals: tuple[SignalComparison, ...]
+
+    @property
+    def passed(self) -> bool:
+        return all(s.passed for s in self.signals)
+
+
+def compare_files(result_path: str | Path, baseline_path: str | Path, tolerance: Tolerance = Tolerance(),
+                  signal_map: Mapping[str, str] | None = None, hold: Collection[str] = ()) -> Comparison:
+    """Read both files (``read_result``) and compare them."""
+    results = []
+    for path in (result_path, baseline_path):
+        try:
+            results.append(read_result(path))
+        except (OSError, ValueError, KeyError) as error:
+            raise ComparisonError(f"{path}: cannot read this result: {error}") from None
+    return compare(*results, tolerance, signal_map, hold, names=(str(result_path), str(baseline_path)))
+
+
+def compare(result: Result, baseline: Result, tolerance: Tolerance = Tolerance(),
+            signal_map: Mapping[str, str] | None = None, hold: Collection[str] = (),
+            names: tuple[str, str] = ("result", "baseline")) -> Comparison:
+    """Compare ``result`` against ``baseline``.
+
+    ``signal_map`` maps result signal names to baseline names and selects what is compared;
+    without it every signal the two have in common (by name, except ``time``) is. ``hold``
+    names result signals whose baseline is held between samples instead of interpolated.
+    """
+    r_name, b_name = names
+    r_time = _time(result, r_name)
+    b_time = _time(baseline, b_name)
+    start, stop = max(r_time[0], b_time[0]), min(r_time[-1], b_time[-1])
+    if not start < stop:
+        raise ComparisonError(
+            f"the time ranges do not overlap: {r_name} covers {r_time[0]:g}..{r_time[-1]:g} s, "
+            f"{b_name} covers {b_time[0]:g}..{b_time[-1]:g} s")
+    pairs = _pairs(result, baseline, signal_map, names)
+    unknown = sorted(set(hold) - set(pairs))
+    if unknown:
+        raise ComparisonError(f"signal(s) to hold {', '.join(map(repr, unknown))} are not among the compared "
+                              f"signals {', '.join(pairs)}")
+    inside = (r_time >= start) & (r_time <= stop)
+    t = r_time[inside]
+    signals = []
+    for r_signal, b_signal in pairs.items():
+        values = _values(result, r_signal, r_name)[inside]
+        b_values = _values(baseline, b_signal, b_name)
+        interpolate = held if r_signal in hold else np.interp
+        lower, upper = tube(t, b_time, b_values, tolerance, interpolate)
+        signals.append(SignalComparison(r_signal, b_signal, t, values, interpolate(t, b_time, b_values), lower, upper))
+    return Comparison(r_name, b_name, tolerance, tuple(signals))
+
+
+def held(t: np.ndarray, b_time: np.ndarray, b_values: np.ndarray) -> np.ndarray:
+    """Zero-order hold: the baseline sample at or before each ``t`` (the first one before the start)."""
+    return b_values[np.clip(np.searchsorted(b_time, t, side="right") - 1, 0, len(b_time) - 1)]
+
+
+def tube(t: np.ndarray, b_time: np.ndarray, b_values: np.ndarray, tolerance: Tolerance,
+         interpolate=np.interp) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds at times ``t`` of the tolerance tube around the baseline.
+
+    ``interpolate(t, b_time, b_values)`` is ``np.interp`` (linear) or ``held``.
+    """
+    def low(v):
+        return v - np.maximum(tolerance.abs_tol, tolerance.rel_tol * np.abs(v))
+
+    def high(v):
+        return v + np.maximum(tolerance.abs_tol, tolerance.rel_tol * np.abs(v))
+
+    left = np.clip(t - tolerance.time_tol, b_time[0], b_time[-1])
+    right = np.clip(t + tolerance.time_tol, b_time[0], b_time[-1])
+    at_left, at_right = interpolate(left, b_time, b_values), interpolate(right, b_time, b_values)
+    lower = np.minimum(low(at_left), low(at_right))
+    upper = np.maximum(high(at_left), high(at_right))
+    if tolerance.time_tol > 0:  # baseline samples strictly inside each window
+        first = np.searchsorted(b_time, left, side="right")
+        last = np.searchsorted(b_time, right, side="left")
+        some = first < last
+        if np.any(some):
+            first, last = first[some], last[some]
+            lower[some] = np.minimum(lower[some], _range_extreme(low(b_values), first, last, np.minimum))
+            upper[some] = np.maximum(upper[some], _range_extreme(high(b_values), first, last, np.maximum))
+    return lower, upper
+
+
+def _range_extreme(values: np.ndarray, first: np.ndarray, last: np.ndarray, reduce) -> np.ndarray:
+    """``reduce`` (np.minimum or np.maximum) of ``values[first:last]`` per window, by a sparse table."""
+    width = last - first  # >= 1
+    table = [values]
+    while 2 ** len(table) <= width.max():
+        previous, half = table[-1], 2 ** (len(table) - 1)
+        table.append(reduce(previous[:-half], previous[half:]))  # extreme of 2 ** len(table) samples
+    level = np.floor(np.log2(width)).astype(int)
+    padded = np.stack([np.pad(row, (0, len(values) - len(row)), mode="edge") for row in table])
+    return reduce(padded[level, first], padded[level, last - 2 ** level])
+
+
+def read_signal_map(text: str) -> dict[str, str]:
+    """``result=baseline,...`` or a TOML/JSON file of ``{result_name = baseline_name}``."""
+    path = Path(text)
+    if path.suffix.lower() in (".toml", ".json"):
+        try:
+            raw = path.read_text(encoding="utf-8")
+            mapping = tomllib.loads(raw) if path.suffix.lower() == ".toml" else json.loads(raw)
+        except (OSError, ValueError) as error:
+            raise ComparisonError(f"{path}: cannot read the signal map: {error}") from None
+        if not isinstance(mapping, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                                    for k, v in mapping.items()):
+            raise ComparisonError(f"{path}: the signal map must map result signal names to baseline names (strings)")
+        return mapping
+    mapping = {}
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        result_name, sep, baseline_name = (s.strip() for s in item.partition("="))
+        if not (sep and result_name and baseline_name):
+            raise ComparisonError(f"signal map item {item!r} must be written result_name=baseline_name")
+        mapping[result_name] = baseline_name
+    if not mapping:
+        raise ComparisonError("the signal map is empty; write result_name=baseline_name,...")
+    return mapping
+
+
+def format_table(comparison: Comparison) -> str:
+    """A plain-text table: one row per signal, then the verdict."""
+    header = ("signal", "baseline", "max |err|", "RMS err", "NRMSE %", "failed", "first fail (s)", "")
+    rows = [header]
+    for s in comparison.signals:
+        first = s.first_failure_s
+        rows.append((s.name, s.baseline_name, f"{s.max_abs_error:.6g}", f"{s.rms_error:.6g}",
+                     "n/a" if math.isnan(s.nrmse) else f"{100 * s.nrmse:.4g}",
+                     f"{int(np.count_nonzero(s.failed))}/{len(s.time)}", "-" if first is None else f"{first:g}",
+                     "pass" if s.passed else "FAIL"))
+    widths = [max(len(row[i]) for row in rows) for i in range(len(header))]
+    lines = ["  ".join(cell.ljust(w) if i < 2 else cell.rjust(w) for i, (cell, w) in enumerate(zip(row, widths)))
+             for row in rows]
+    lines.insert(1, "-" * len(lines[0]))
+    tol = comparison.tolerance
+    verdict = "PASS" if comparison.passed else "FAIL"
+    lines.append(f"{verdict}: {sum(s.passed for s in comparison.signals)}/{len(comparison.signals)} signals within "
+                 f"abs_tol {tol.abs_tol:g}, rel_tol {tol.rel_tol:g}, time_tol {tol.time_tol:g} s")
+    return "\n".join(lines)
+
+
+def plot_comparison(comparison: Comparison, out_dir: str | Path) -> list[Path]:
+    """One PNG per signal: result over baseline with the tolerance tube, and the error below."""
+    from matplotlib.figure import Figure
+
+    from orchestrator.results import _atomic
+
+    out_dir = Path(out_dir)
+    paths = []
+    for s in comparison.signals:
+        figure = Figure(figsize=(8, 5), layout="constrained")
+        top, bottom = figure.subplots(2, 1, sharex=True, height_ratios=(2, 1))
+        top.fill_between(s.time, s.lower, s.upper, color="C0", alpha=0.2, label="tolerance")
+        top.plot(s.time, s.baseline, color="C0", label=f"baseline {s.baseline_name}")
+        top.plot(s.time, s.values, color="C1", linestyle="--", label=f"result {s.name}")
+        bad = s.failed
+        if np.any(bad):
+            top.plot(s.time[bad], s.values[bad], "rx", label="outside tolerance")
+        top.set(title=f"{s.name}: {'pass' if s.passed else 'FAIL'}", ylabel=s.name)
+        top.legend(loc="best")
+        bottom.plot(s.time, s.error, color="C3")
+        bottom.set(xlabel="time (s)", ylabel="result - baseline")
+        for axes in (top, bottom):
+            axes.grid(True, alpha=0.3)
+        path = out_dir / f"{re.sub(r'[^A-Za-z0-9_.-]+', '_', s.name)}.png"
+        with _atomic(path) as tmp:
+            figure.savefig(tmp, format="png", dpi=110)
+        paths.append(path)
+    return paths
+
+
+def _time(result: Result, where: str) -> np.ndarray:
+    time = result.signals["time"].to_numpy(dtype=float)
+    if time.size < 2:
+        raise ComparisonError(f"{where}: needs at least 2 samples, has {time.size}")
+    bad = np.flatnonzero(~np.isfinite(time))
+    if bad.size:
+        raise ComparisonError(f"{where}: time is NaN or infinite at sample {bad[0] + 1}")
+    back = np.flatnonzero(np.diff(time) < 0)
+    if back.size:
+        raise ComparisonError(f"{where}: time goes backwards at sample {back[0] + 2} ({time[back[0] + 1]:g} s)")
+    return time
+
+
+def _values(result: Result, signal: str, where: str) -> np.ndarray:
+    values = result.signals[signal].to_numpy(dtype=float)
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        t = result.signals["time"].iloc[bad[0]]
+        raise ComparisonError(f"{where}: signal {signal!r} is NaN or infinite at t = {t:g} s "
+                              f"({bad.size} sample(s))")
+    return values
+
+
+def _pairs(result: Result, baseline: Result, signal_map: Mapping[str, str] | None,
+           names: tuple[str, str]) -> dict[str, str]:
+    r_columns = [c for c in result.signals.columns if c != "time"]
+    b_columns = [c for c in baseline.signals.columns if c != "time"]
+    if signal_map is None:
+        pairs = {c: c for c in r_columns if c in set(b_columns)}
+        if not pairs:
+            raise ComparisonError(f"{names[0]} and {names[1]} have no signal name in common; "
+                                  f"map them with --signals result_name=baseline_name,...")
+        return pairs
+    for columns, wanted, where in ((r_columns, signal_map.keys(), names[0]),
+                                   (b_columns, signal_map.values(), names[1])):
+        missing = [name for name in wanted if name not in columns]
+        if missing:
+            raise ComparisonError(f"{where}: no signal {', '.join(map(repr, missing))}; it has "
+                                  f"{', '.join(columns[:12])}{', ...' if len(columns) > 12 else ''}")
+    return dict(signal_map)
