@@ -25,7 +25,8 @@ from orchestrator.export import FMU_DIR
 from orchestrator.fmi import FmuSlave
 from orchestrator.master import Master
 from orchestrator.results import Result
-from orchestrator.schedules import ShiftSchedule, load_schedule
+from orchestrator.schedules import ShiftSchedule
+from orchestrator.schedules.three_parameter import ThreeParameterSchedule, load_any_schedule
 from orchestrator.system import System
 from orchestrator.vehicles import VehicleSpec, VehicleSpecError, load_vehicle, plant_parameters
 
@@ -61,6 +62,9 @@ OPEN_LOOP_CONNECTIONS = (
     "vehicle.speed -> shift.vehicleSpeed",
     "shift.gear -> vehicle.gear",
 )
+
+#: a three-parameter schedule (pedal x acceleration) makes the shift controller read the acceleration
+ACCELERATION_CONNECTION = "vehicle.acceleration -> shift.vehicleAcceleration"
 
 CONNECTIONS = CLOSED_LOOP_CONNECTIONS + PLANT_CONNECTIONS
 FIXED_INPUTS = {"vehicle.roadSlope": 0.0}
@@ -100,23 +104,30 @@ def fmu_paths(config: RunConfig) -> dict[str, Path]:
     return {name: Path(config.fmus.get(name, Path(config.fmu_dir) / file)) for name, file in PLANT_FMUS.items()}
 
 
-def build_car(config: RunConfig, vehicle: VehicleSpec, cycle: DriveCycle, schedule: ShiftSchedule,
+Schedule = ShiftSchedule | ThreeParameterSchedule
+
+
+def build_car(config: RunConfig, vehicle: VehicleSpec, cycle: DriveCycle, schedule: Schedule,
               driver: Driver | None = None) -> tuple[System, ShiftController]:
     """The system of the car driving ``cycle``: Python driver and shift controller, plant FMUs."""
     shift = shift_controller(config, vehicle, schedule)
     controllers = [CycleSource(cycle), driver or Driver(DriverParameters(**config.driver)), shift]
-    return _assemble(config, vehicle, controllers, CLOSED_LOOP_CONNECTIONS), shift
+    return _assemble(config, vehicle, controllers, _with_acceleration(CLOSED_LOOP_CONNECTIONS, schedule)), shift
 
 
 def build_open_loop_car(config: RunConfig, vehicle: VehicleSpec, manoeuvre: Manoeuvre,
-                        schedule: ShiftSchedule) -> tuple[System, ShiftController]:
+                        schedule: Schedule) -> tuple[System, ShiftController]:
     """The system of the car playing ``manoeuvre``: throttle and brake in, shift controller, plant."""
     shift = shift_controller(config, vehicle, schedule)
     inputs = ManoeuvreSource(manoeuvre, float(vehicle.get("body.wheel_radius_m")))
-    return _assemble(config, vehicle, [inputs, shift], OPEN_LOOP_CONNECTIONS), shift
+    return _assemble(config, vehicle, [inputs, shift], _with_acceleration(OPEN_LOOP_CONNECTIONS, schedule)), shift
 
 
-def shift_controller(config: RunConfig, vehicle: VehicleSpec, schedule: ShiftSchedule) -> ShiftController:
+def _with_acceleration(connections: tuple[str, ...], schedule: Schedule) -> tuple[str, ...]:
+    return (*connections, ACCELERATION_CONNECTION) if isinstance(schedule, ThreeParameterSchedule) else connections
+
+
+def shift_controller(config: RunConfig, vehicle: VehicleSpec, schedule: Schedule) -> ShiftController:
     """The shift controller with the vehicle's ``[shift_controller]`` settings, then ``config.shift``.
 
     ``sample_time_s`` there is the chart's period (``None``: every macro step); the other keys
@@ -131,12 +142,13 @@ def shift_controller(config: RunConfig, vehicle: VehicleSpec, schedule: ShiftSch
     return ShiftController(schedule, parameters, sample_time=sample_time)
 
 
-def schedule_of(config: RunConfig, vehicle: VehicleSpec) -> ShiftSchedule:
-    """``config.schedule``; ``default`` means the vehicle's own (``[shift_controller] schedule``) if it names one."""
+def schedule_of(config: RunConfig, vehicle: VehicleSpec) -> Schedule:
+    """``config.schedule`` (plain or three-parameter); ``default`` means the vehicle's own
+    (``[shift_controller] schedule``) if it names one."""
     own = vehicle.data.get("shift_controller", {}).get("schedule")
     if config.schedule == "default" and own:
-        return load_schedule(vehicle.path.parent / own)
-    return load_schedule(config.schedule)
+        return load_any_schedule(vehicle.path.parent / own)
+    return load_any_schedule(config.schedule)
 
 
 def _assemble(config: RunConfig, vehicle: VehicleSpec, controllers: list, connections: tuple[str, ...]) -> System:
@@ -182,7 +194,7 @@ def run_cycle(config: RunConfig) -> RunOutput:
     return RunOutput(result, metrics_of(result, vehicle), list(shift.events))
 
 
-def _run_open_loop(config: RunConfig, vehicle: VehicleSpec, schedule: ShiftSchedule) -> RunOutput:
+def _run_open_loop(config: RunConfig, vehicle: VehicleSpec, schedule: Schedule) -> RunOutput:
     from orchestrator.analysis.autotrans_log import chart_period, log_view
 
     manoeuvre = load_manoeuvre(config.inputs)
@@ -195,12 +207,12 @@ def _run_open_loop(config: RunConfig, vehicle: VehicleSpec, schedule: ShiftSched
 
 
 def _simulate(config: RunConfig, system: System, stop: float) -> Result:
-    """Run the master to ``stop`` (s); the result carries the config, FMU checksums and wall time."""
+    """Run the master to ``stop`` (s); the result carries the config, the FMUs' identities and wall time."""
     master = Master(system, step_size=config.step_size, algorithm=config.algorithm)
     plant = system.components.get("plant")
-    checksums = {} if config.reference else {name: _sha256(path) for name, path in fmu_paths(config).items()}
+    fmus = {} if config.reference else {name: _identity(system.components[name]) for name in PLANT_FMUS}
     started = clock.perf_counter()
-    result = master.run(stop, metadata={"run": config.to_dict(), "fmu_sha256": checksums})
+    result = master.run(stop, metadata={"run": config.to_dict(), "fmus": fmus})
     result.metadata["wall_time_s"] = clock.perf_counter() - started
     return plant.unprefixed(result) if plant is not None else result
 
@@ -214,5 +226,13 @@ def metrics_of(result: Result, vehicle: VehicleSpec) -> Metrics:
     )
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+def _identity(fmu: FmuSlave) -> dict[str, str]:
+    """What says which FMU ran: file, checksum, FMI version, GUID, generating tool."""
+    description = fmu.description
+    return {
+        "path": str(fmu.path),
+        "sha256": hashlib.sha256(fmu.path.read_bytes()).hexdigest(),
+        "fmi_version": description.fmiVersion,
+        "guid": description.guid,
+        "generation_tool": description.generationTool or "",
+    }

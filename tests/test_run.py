@@ -59,7 +59,10 @@ def test_a_run_is_a_value(ece15):
     assert again.result.signals.equals(ece15.result.signals)
     metadata = ece15.result.metadata
     assert metadata["run"]["cycle"] == "ECE-15" and metadata["complete"]
-    assert set(metadata["fmu_sha256"]) == {"engine", "converter", "vehicle"}
+    assert set(metadata["fmus"]) == {"engine", "converter", "vehicle"}
+    engine = metadata["fmus"]["engine"]
+    assert engine["fmi_version"] == "2.0" and engine["guid"].startswith("{")
+    assert len(engine["sha256"]) == 64 and engine["generation_tool"].startswith("driveline")
     # the gear feeds the vehicle's turbine speed through, so the shift controller comes before
     # the driver-engine-vehicle-converter cycle, which runs in declaration order
     assert metadata["config"]["order"] == ["cycle", "shift", "driver", "engine", "vehicle", "converter"]

@@ -1,8 +1,8 @@
 """Closed-loop runs with a schedule object of either kind and, optionally, another driver.
 
 ``run.run_cycle`` takes a schedule by name or file; the design and the wide-open-throttle test
-need a designed schedule object, a three-parameter schedule (whose shift block also reads the
-vehicle acceleration) or a driver of their own. The car is still wired by ``run.build_car``.
+need a designed schedule object or a driver of their own. The car is still wired by
+``run.build_car``.
 """
 
 from __future__ import annotations
@@ -18,9 +18,6 @@ from orchestrator.run import RunConfig, build_car, metrics_of
 from orchestrator.schedules import ShiftSchedule
 from orchestrator.schedules.three_parameter import ThreeParameterSchedule
 from orchestrator.vehicles import VehicleSpec
-
-ACCELERATION_CONNECTION = "vehicle.acceleration -> shift.vehicleAcceleration"
-
 
 @dataclass
 class Drive:
@@ -42,8 +39,6 @@ def drive(vehicle: VehicleSpec, cycle: DriveCycle, schedule: ShiftSchedule | Thr
     """Drive ``cycle`` (for ``duration_s``, default its duration) with ``schedule`` in closed loop."""
     config = config or RunConfig(vehicle=vehicle.name, cycle=cycle.name)
     system, shift = build_car(config, vehicle, cycle, schedule, driver=driver)
-    if isinstance(schedule, ThreeParameterSchedule):
-        system.connect(ACCELERATION_CONNECTION)
     master = Master(system, step_size=config.step_size, algorithm=config.algorithm, progress=False)
     duration = cycle.duration_s if duration_s is None else duration_s
     stop = round(duration / config.step_size) * config.step_size

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from orchestrator.analysis.drive import drive
-from orchestrator.component import Port, PythonBlock
+from orchestrator.component import PythonBlock
 from orchestrator.control import Driver
 from orchestrator.cycles import DriveCycle
 from orchestrator.run import RunConfig
