@@ -46,6 +46,9 @@ _ALIASES: dict[str, str] = {
     "hfet": "hwfet",
 }
 
+#: the names people use for the built-in cycles (all accepted by ``load_cycle``)
+CYCLE_NAMES = ("ECE-15", "EUDC", "NEDC", "WLTC-3b", "WLTC-3a", "UDDS", "FTP-75", "HWFET", "US06")
+
 REQUIRED_COLUMNS = ("time_s", "speed_kmh")
 
 
