@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from orchestrator.analysis.metrics import format_table, shift_times
-from orchestrator.cycles import CycleError, list_cycles
+from orchestrator.cycles import CYCLE_NAMES, CycleError
 from orchestrator.fmi import FmuArchiveError, FmuError
 from orchestrator.master import SimulationError
 from orchestrator.schedules import ScheduleError
@@ -219,7 +219,7 @@ def parser() -> argparse.ArgumentParser:
     commands = main.add_subparsers(dest="command", required=True)
 
     run = commands.add_parser("run", help="drive a cycle with the car in co-simulation")
-    run.add_argument("--cycle", default="ECE-15", help=f"cycle name ({', '.join(list_cycles())}) or CSV file "
+    run.add_argument("--cycle", default="ECE-15", help=f"cycle name ({', '.join(CYCLE_NAMES)}) or CSV file "
                      "with columns time_s,speed_kmh")
     run.add_argument("--vehicle", default="paper", help="vehicle name or TOML file")
     run.add_argument("--schedule", default="default", help="shift schedule name or TOML file")
