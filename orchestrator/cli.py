@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
 from orchestrator.analysis.metrics import format_table, shift_times
 from orchestrator.cycles import CYCLE_NAMES, CycleError
-from orchestrator.fmi import FmuArchiveError, FmuError
+from orchestrator.fmi import FmuArchiveError, FmuError, FmuSlave
 from orchestrator.master import SimulationError
 from orchestrator.schedules import ScheduleError
 from orchestrator.system import SystemDescriptionError
@@ -30,6 +31,39 @@ def _parse_fmu_overrides(items: list[str]) -> dict[str, str]:
     return overrides
 
 
+def _run_system(args: argparse.Namespace):
+    """Run the system file ``args.system`` to ``--stop`` (default: the end of its drive cycle).
+
+    Metrics (fuel density from ``--vehicle``) when it has the car's signals.
+    """
+    import hashlib
+
+    import orchestrator.blocks  # noqa: F401  registers the car's Python blocks
+    from orchestrator.cycles import CycleSource
+    from orchestrator.fmi.mapping import MappedFmu
+    from orchestrator.master import Master
+    from orchestrator.run import RunOutput, metrics_of
+    from orchestrator.system import System
+    from orchestrator.vehicles import load_vehicle
+
+    if args.fmu or args.inputs or args.reference:
+        raise ValueError("--system runs the system file as written; --fmu, --inputs and --reference do not "
+                         "apply (edit the file)")
+    system = System.from_toml(args.system, fmu_factory=FmuSlave)
+    stop = args.stop
+    if stop is None:
+        cycles = [c.cycle.duration_s for c in system.components.values() if isinstance(c, CycleSource)]
+        if not cycles:
+            raise ValueError(f"{args.system}: no drive cycle to take the stop time from; give --stop T (s)")
+        stop = round(max(cycles) / args.step) * args.step
+    checksums = {name: hashlib.sha256(c.path.read_bytes()).hexdigest() for name, c in system.components.items()
+                 if isinstance(c, FmuSlave | MappedFmu)}
+    result = Master(system, step_size=args.step, algorithm=args.algorithm).run(
+        stop, metadata={"system_file": str(args.system), "fmu_sha256": checksums})
+    car = {"vehicle.speed", "cycle.speed", "shift.gear", "engine.fuelMass"} <= set(result.signals.columns)
+    return RunOutput(result, metrics_of(result, load_vehicle(args.vehicle)) if car else None, [])
+
+
 def command_run(args: argparse.Namespace) -> int:
     from orchestrator.results import plot_drive_cycle
     from orchestrator.run import RunConfig, run_cycle
@@ -39,7 +73,7 @@ def command_run(args: argparse.Namespace) -> int:
                        reference=args.reference)
     out_dir = Path(args.out)
     try:
-        output = run_cycle(config)
+        output = _run_system(args) if args.system else run_cycle(config)
     except SimulationError as error:
         out_dir.mkdir(parents=True, exist_ok=True)
         path = error.partial_result.write_csv(out_dir / "result.csv")
@@ -51,6 +85,14 @@ def command_run(args: argparse.Namespace) -> int:
         result.write(out_dir / name)
     plots = [] if args.no_plots else plot_drive_cycle(result, out_dir)
     plant = "monolithic reference" if config.reference else "co-simulation"
+    if args.system:
+        print(f"{args.system} to t = {result.signals['time'].iloc[-1]:g} s, macro step {args.step} s")
+        if output.metrics is not None:
+            (out_dir / "metrics.json").write_text(json.dumps(output.metrics.to_dict(), indent=2) + "\n")
+            print(format_table(output.metrics))
+        print(f"results in {out_dir}/ (result.csv, result.parquet, result.mat"
+              f"{', metrics.json' if output.metrics else ''}{', plots' if plots else ''})")
+        return 0
     if output.metrics is None:
         print(f"{config.vehicle} car playing {config.inputs} open loop ({plant}), macro step {config.step_size} s")
         times, from_gears, to_gears = shift_times(result.signals["time"].to_numpy(), result.signals["gear"].to_numpy())
@@ -233,6 +275,9 @@ def parser() -> argparse.ArgumentParser:
                      "time_s,throttle_pct,brake in s, %%, lbf ft; or passing_manoeuvre) instead of a cycle")
     run.add_argument("--reference", action="store_true",
                      help="the monolithic reference plant (one ODE, solve_ivp) instead of the FMUs")
+    run.add_argument("--system", metavar="FILE.toml", help="run this system file (components, connections; "
+                     "docs/swapping.md) instead of the built-in car; metrics when it has the car's signals")
+    run.add_argument("--stop", type=float, help="with --system: stop time (s; default: the end of its drive cycle)")
     run.set_defaults(handler=command_run)
 
     export = commands.add_parser("export", help="export the Modelica plant to FMUs")
@@ -300,6 +345,7 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    warnings.formatwarning = lambda message, *_: f"driveline {args.command}: warning: {message}\n"
     try:
         return args.handler(args)
     except (SimulationError, *USER_ERRORS) as error:

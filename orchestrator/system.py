@@ -13,6 +13,14 @@ TOML layout (FMU paths are relative to the TOML file)::
     path = "../fmus/Engine.fmu"
     parameters = { inertia = 0.2 }
 
+    [components.other_engine]      # another tool's FMU in our engine's place (orchestrator.fmi.mapping)
+    kind = "fmu"
+    path = "other/SimpleEngine.fmu"
+    replaces = "../fmus/Engine.fmu"  # optional: the FMU whose roles, units and parameters it takes over
+    ports = { speed = "engineSpeed", pedal = "throttlePosition" }  # our role = their variable
+    units = { speed = "rad/s" }      # optional: the unit a port has in the system
+    parameters = { J = 0.2 }         # by the FMU's own names
+
     [components.driver]
     kind = "python"
     block = "driver"              # a name given to register_block
@@ -41,6 +49,8 @@ FmuFactory = Callable[[str, Path, Mapping[str, Any]], Component]
 """Builds an FMU component: ``factory(name, path, parameters) -> Component``."""
 
 _BLOCKS: dict[str, BlockFactory] = {}
+#: keys of an FMU component that map another tool's FMU onto our roles (orchestrator.fmi.mapping)
+MAPPING_KEYS = ("ports", "units", "replaces")
 
 
 class SystemDescriptionError(ValueError):
@@ -325,12 +335,14 @@ def _ports(component: Component, direction: str) -> dict[str, Port]:
 def _build_component(name: str, spec: Mapping[str, Any], base: Path, fmu_factory: FmuFactory | None) -> Component:
     kind, parameters = spec.get("kind"), dict(spec.get("parameters", {}))
     if kind == "fmu":
-        _refuse_unknown_keys(spec, ("kind", "path", "parameters"), f"key in [components.{name}]")
+        _refuse_unknown_keys(spec, ("kind", "path", "parameters", *MAPPING_KEYS), f"key in [components.{name}]")
         if "path" not in spec:
             raise SystemDescriptionError(f'component {name!r} is an FMU but has no path = "..."')
         if fmu_factory is None:
             raise SystemDescriptionError(f"component {name!r} is an FMU, but no fmu_factory was given to load it")
         build = functools.partial(fmu_factory, name, base / spec["path"], parameters)
+        if any(key in spec for key in MAPPING_KEYS):
+            build = functools.partial(_mapped, build, spec, base, functools.partial(fmu_factory, name))
     elif kind == "python":
         _refuse_unknown_keys(spec, ("kind", "block", "parameters"), f"key in [components.{name}]")
         block = spec.get("block")
@@ -345,6 +357,19 @@ def _build_component(name: str, spec: Mapping[str, Any], base: Path, fmu_factory
         return build()
     except Exception as exc:
         raise SystemDescriptionError(f"component {name!r} could not be built: {exc}") from exc
+
+
+def _mapped(build: Callable[[], Component], spec: Mapping[str, Any], base: Path,
+            fmu_factory: Callable[[Path, Mapping[str, Any]], Component]) -> Component:
+    """The FMU of ``spec`` with its variables mapped onto roles (``ports``, ``units``, ``replaces``)."""
+    from orchestrator.fmi.mapping import MappedFmu
+
+    for key in ("ports", "units"):
+        if not isinstance(spec.get(key, {}), Mapping):
+            raise SystemDescriptionError(f'{key} must be a table, e.g. {key} = {{ speed = "..." }}')
+    replaces = spec.get("replaces")
+    return MappedFmu(build(), spec.get("ports", {}), spec.get("units", {}),
+                     fmu_factory(base / replaces, {}) if replaces is not None else None)
 
 
 def _refuse_unknown_keys(table: Mapping[str, Any], known: tuple[str, ...], what: str) -> None:

@@ -59,7 +59,7 @@ def test_chart_prints_the_state_machine(capsys):
 def test_export_reproduces_the_checked_in_fmus_byte_for_byte(tmp_path):
     assert main(["export", "--out", str(tmp_path)]) == 0  # FMI 2.0 in fmus/, FMI 3.0 in fmus/fmi3/
     for name in ("Engine.fmu", "TorqueConverter.fmu", "Vehicle.fmu", "fmi3/Engine.fmu",
-                 "fmi3/TorqueConverter.fmu", "fmi3/Vehicle.fmu"):
+                 "fmi3/TorqueConverter.fmu", "fmi3/Vehicle.fmu", "swap/SimpleEngine.fmu", "fmi3/swap/SimpleEngine.fmu"):
         ours = hashlib.sha256((tmp_path / name).read_bytes()).hexdigest()
         shipped = hashlib.sha256((ROOT / "fmus" / name).read_bytes()).hexdigest()
         assert ours == shipped, f"fmus/{name} is stale: run 'driveline export'"

@@ -14,18 +14,21 @@ PACKAGE_DIR = PROJECT_ROOT / "modelica" / "Driveline"
 FMU_DIR = PROJECT_ROOT / "fmus"
 FMU3_DIR = FMU_DIR / "fmi3"
 BLOCKS = ("Engine", "TorqueConverter", "Vehicle")
+#: stand-ins for FMUs from other tools, exported into ``swap/`` (docs/swapping.md)
+SWAP_BLOCKS = ("SimpleEngine",)
 
 
-def export_fmus(out_dir: Path = FMU_DIR, package_dir: Path = PACKAGE_DIR,
-                blocks: tuple[str, ...] = BLOCKS, fmi_version: str = "2.0") -> list[Path]:
-    """Export one FMI ``fmi_version`` ("2.0" or "3.0") FMU per block into ``out_dir``; return their paths."""
+def export_fmus(out_dir: Path = FMU_DIR, package_dir: Path = PACKAGE_DIR, blocks: tuple[str, ...] = BLOCKS,
+                fmi_version: str = "2.0", swap_blocks: tuple[str, ...] = SWAP_BLOCKS) -> list[Path]:
+    """Export one FMI ``fmi_version`` ("2.0" or "3.0") FMU per block into ``out_dir`` (swap blocks
+    into ``out_dir/swap``); return their paths."""
     from orchestrator.export.fmu import build_fmu, source_checksum
     from orchestrator.export.modelica import load_explicit_model
 
     checksum = source_checksum(package_dir)
+    targets = [(block, Path(out_dir)) for block in blocks] + [(block, Path(out_dir) / "swap") for block in swap_blocks]
     paths = []
-    for block in blocks:
+    for block, folder in targets:
         model = load_explicit_model(str(package_dir), block)
-        paths.append(build_fmu(model, Path(out_dir) / f"{block}.fmu", checksum,
-                               f"{package_dir.name}.{block}", fmi_version))
+        paths.append(build_fmu(model, folder / f"{block}.fmu", checksum, f"{package_dir.name}.{block}", fmi_version))
     return paths

@@ -25,19 +25,11 @@ import casadi as ca
 
 import orchestrator
 from orchestrator.export.modelica import ExplicitModel, Variable
+from orchestrator.units import UNITS
 
 RUNTIME = Path(__file__).parent / "runtime"
 DEFAULT_INTERNAL_STEP = 1e-3  # s, RK4 sub-step
 
-#: SI base-unit exponents of the units used by the models (FMI 2.0 BaseUnit)
-BASE_UNITS = {
-    "1": {}, "rad": {"rad": 1}, "s": {"s": 1}, "m": {"m": 1}, "m2": {"m": 2}, "kg": {"kg": 1},
-    "rad/s": {"rad": 1, "s": -1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
-    "N": {"kg": 1, "m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
-    "W": {"kg": 1, "m": 2, "s": -3}, "kg/s": {"kg": 1, "s": -1}, "kg.m2": {"kg": 1, "m": 2},
-    "kg/m3": {"kg": 1, "m": -3}, "s/rad": {"s": 1, "rad": -1}, "N.s/m": {"kg": 1, "s": -1},
-    "N.s2/m2": {"kg": 1, "m": -1},
-}
 #: display units offered to tools: unit -> (display unit, factor) with display = factor * value
 DISPLAY_UNITS = {"rad/s": ("rpm", 30 / 3.141592653589793), "m/s": ("km/h", 3.6),
                  "kg/s": ("g/s", 1000.0), "W": ("kW", 1e-3), "rad": ("deg", 180 / 3.141592653589793)}
@@ -139,7 +131,7 @@ def _unit_of(model: ExplicitModel, name: str) -> str:
 
 
 def _derivative_unit(unit: str) -> str:
-    return {"rad/s": "rad/s2", "m/s": "m/s2", "m": "m/s", "kg": "kg/s"}.get(unit, "")
+    return {"rad/s": "rad/s2", "m/s": "m/s2", "m": "m/s", "kg": "kg/s", "rpm": "rpm/s", "g": "g/s"}.get(unit, "")
 
 
 def _generate_functions(model: ExplicitModel, sources: Path) -> None:
@@ -285,14 +277,24 @@ def unit_definitions(variables: list[Variable]) -> str:
     units = sorted({v.unit for v in variables if v.type == "Real" and v.unit})
     lines = []
     for unit in units:
-        base = BASE_UNITS.get(unit)
-        base_xml = "" if not base else "<BaseUnit " + " ".join(f'{k}="{e}"' for k, e in base.items()) + "/>"
+        base_xml = _base_unit(unit)
         display = ""
         if unit in DISPLAY_UNITS:
             name, factor = DISPLAY_UNITS[unit]
             display = f'<DisplayUnit name="{name}" factor="{factor!r}"/>'
         lines.append(f"    <Unit name={quoteattr(unit)}>{base_xml}{display}</Unit>")
     return "\n".join(lines)
+
+
+def _base_unit(name: str) -> str:
+    """``<BaseUnit>`` of a unit in ``UNITS``: its exponents, and factor and offset where not 1 and 0."""
+    unit = UNITS.get(name)
+    if unit is None or (not unit.exponents and unit.is_si()):
+        return ""
+    attributes = [f'{k}="{e}"' for k, e in unit.exponents.items()]
+    attributes += [f'{k}="{v!r}"' for k, v, default in (("factor", unit.factor, 1.0), ("offset", unit.offset, 0.0))
+                   if v != default]
+    return "<BaseUnit " + " ".join(attributes) + "/>"
 
 
 def _model_description(model: ExplicitModel, variables: list[Variable], identifier: str, checksum: str,

@@ -9,12 +9,14 @@ engine gets a schedule designed from its own behaviour.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from orchestrator.component import Component
 from orchestrator.tables import interpolate
 from orchestrator.vehicles import RPM, VehicleSpec
 
@@ -78,25 +80,27 @@ def probe_engine_fmu(
     idle_speed: float,
     top_speed: float,
     fuel_torque: Sequence[float] | None = None,
+    ports: Mapping[str, str] | None = None,
+    units: Mapping[str, str] | None = None,
 ) -> EngineMaps:
     """Maps of an Engine FMU, measured at steady operating points.
 
     For each ``speed`` (rad/s) the FMU is initialised with ``initialSpeed`` = that speed (plus
     ``parameters``), then for each ``pedal`` (1) the input ``pedal`` is set and ``brakeTorque``
-    (N m) and ``fuelMassFlow`` (kg/s) are read at the initial time, before any step. The fuel
+    (N m) and ``fuelMassFlow`` (kg/s) are read at the initial time, before any step. An engine
+    FMU from another tool is probed through ``ports`` (and ``units``), mapping these roles of our
+    Engine onto its variables (``orchestrator.fmi.mapping``); it must map ``initialSpeed``. The fuel
     map is then re-gridded from pedal to brake torque: at each speed, fuel over the torques the
     pedals gave, interpolated linearly onto ``fuel_torque`` (N m; default 12 points from 0 to the
     highest torque seen) and extrapolated linearly beyond (Willans line), like the spec's map.
     ``idle_speed`` .. ``top_speed`` (rad/s) is the speed range the design may use.
     """
-    from orchestrator.fmi import FmuSlave
-
     pedal = np.asarray(pedal, float)
     speed = np.asarray(speed, float)
     torque = np.empty((len(pedal), len(speed)))
     fuel = np.empty_like(torque)
     for j, omega in enumerate(speed):
-        slave = FmuSlave("engine", path, {**parameters, "initialSpeed": float(omega)})
+        slave = _engine_at(path, parameters, float(omega), ports, units)
         inputs = slave.input_names()
         outputs = slave.output_names()
         values = np.array([port.start for port in slave.inputs], float)
@@ -115,6 +119,20 @@ def probe_engine_fmu(
     fuel_map = np.array([_regrid(grid, torque[:, j], fuel[:, j]) for j in range(len(speed))])
     return EngineMaps(pedal, speed, torque, False, speed, grid, fuel_map, True,
                       float(idle_speed), float(top_speed))
+
+
+def _engine_at(path: str | Path, parameters: Mapping[str, float], speed: float,
+               ports: Mapping[str, str] | None, units: Mapping[str, str] | None) -> Component:
+    """The engine FMU at ``path`` starting at ``speed`` (rad/s), mapped onto our Engine's roles if ``ports``."""
+    from orchestrator.export import FMU_DIR
+    from orchestrator.fmi import FmuSlave
+    from orchestrator.fmi.mapping import MappingWarning, mapped_fmu
+
+    if ports is None:
+        return FmuSlave("engine", path, {**parameters, "initialSpeed": speed})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MappingWarning)  # without initialSpeed every probe would start alike
+        return mapped_fmu("engine", path, parameters, ports, units, FMU_DIR / "Engine.fmu", {"initialSpeed": speed})
 
 
 def _regrid(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:

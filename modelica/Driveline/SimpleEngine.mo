@@ -1,0 +1,38 @@
+within Driveline;
+model SimpleEngine
+  "Stand-in for an engine FMU from another tool: analytic full-load curve over rpm, throttle in %, Willans-line fuel in g/s"
+  constant Real radPerSecondPerRpm(unit = "rad.min/(s.rev)") = 0.10471975511965977 "One rpm in rad/s, pi/30";
+  parameter Real J(unit = "kg.m2", min = 1e-6) = 0.25 "Moment of inertia of everything turning at crankshaft speed";
+  parameter Real a(unit = "N.m") = 58.125 "Full-load torque curve T(n) = a + b*n + c*n^2: constant term";
+  parameter Real b(unit = "N.m/rpm") = 0.05 "Full-load torque curve: linear coefficient";
+  parameter Real c(unit = "N.m/rpm2") = -8.125e-6 "Full-load torque curve: quadratic coefficient";
+  parameter Real f0(unit = "N.m", min = 0) = 10 "Friction torque at closed throttle, constant part";
+  parameter Real f1(unit = "N.m/rpm", min = 0) = 0.004 "Friction torque at closed throttle, part proportional to speed";
+  parameter Real fuelPerWork(unit = "g/kJ", min = 0) = 0.06
+    "Willans line: fuel per unit of indicated work (brake plus friction work), 1/(indicated efficiency x heating value)";
+  parameter Real nIdle(unit = "rpm") = 800 "Set point of the idle speed governor";
+  parameter Real idleBand(unit = "rpm", min = 1e-6) = 100 "Speed below nIdle at which the idle governor asks for full throttle";
+  parameter Real n0(unit = "rpm") = 800 "Crankshaft speed at the start";
+  input Real throttlePosition(unit = "%", start = 0) "Throttle position, 0 closed .. 100 wide open";
+  input Real T_load(unit = "N.m", start = 0) "Torque the driven machine takes from the crankshaft";
+  output Real engineSpeed(unit = "rpm", start = n0, fixed = true) "Crankshaft speed";
+  output Real torque(unit = "N.m") "Brake torque";
+  output Real P_brake(unit = "kW") "Brake power";
+  output Real fuelRate(unit = "g/s") "Fuel mass flow, Willans line";
+  output Real fuelConsumed(unit = "g", start = 0, fixed = true, min = 0) "Fuel burnt since the start";
+protected
+  Real load(unit = "1") "Throttle after the idle governor, 0..1";
+  Real fullLoadTorque(unit = "N.m") "Torque at wide-open throttle at this speed";
+  Real frictionTorque(unit = "N.m") "Torque the engine takes at closed throttle at this speed";
+  Real netTorque(unit = "N.m") "Brake torque minus load torque";
+equation
+  load = min(max(max(throttlePosition, 100*(nIdle - engineSpeed)/idleBand)/100, 0), 1);
+  fullLoadTorque = a + b*engineSpeed + c*engineSpeed^2;
+  frictionTorque = f0 + f1*engineSpeed;
+  torque = load*(fullLoadTorque + frictionTorque) - frictionTorque;
+  P_brake = torque*engineSpeed*radPerSecondPerRpm/1000;
+  fuelRate = fuelPerWork*max(load*(fullLoadTorque + frictionTorque), 0)*engineSpeed*radPerSecondPerRpm/1000;
+  netTorque = torque - T_load;
+  J*radPerSecondPerRpm*der(engineSpeed) = if engineSpeed <= 0 and netTorque < 0 then 0 else netTorque;
+  der(fuelConsumed) = fuelRate;
+end SimpleEngine;
