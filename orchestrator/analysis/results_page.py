@@ -114,7 +114,11 @@ therefore for a slightly different trace.
 and RMS {dyn['rms_speed_error_kmh']:.2f} / {eco['rms_speed_error_kmh']:.2f} km/h against the paper's
 +0.17 / +0.08 % and 0.47 / 0.45 km/h: same order, our car lags slightly (negative), the paper's leads.
 Our driver is a PID with acceleration feed-forward tuned on this car (`orchestrator/control/driver.py`); the paper's
-gains are not given.
+gains are not given. The lag comes from where the car is at full pedal: with the 2.7 kg m2 flywheel the
+35 -> 50 km/h ramp of ECE-15 alone loses about 1.6 m. It does not close by tuning: higher gains, a
+look-ahead feed-forward and a kick-down on pedal position give -0.26 % at best (default schedule) and
+worse for the designed ones, because a downshift makes the engine spin its flywheel up, which costs this
+car acceleration. So the paper's 0.17 % is not reached here.
 
 **Fuel economy level** ({dyn['fuel_economy_km_per_l']:.1f} against 13.4 / 15.3 km/l). It is set by
 the engine map at the low loads of ECE-15, not by the schedule: while the engine delivers power its
