@@ -58,16 +58,21 @@ def load_schedule(name_or_path: str | Path, max_speed_per_gear=None) -> ShiftSch
     return read_schedule(path, max_speed_per_gear)
 
 
-def read_schedule(path: str | Path, max_speed_per_gear=None) -> ShiftSchedule:
-    """Read and check a schedule TOML file; every error names the file (and the gear pair)."""
-    path = Path(path)
+def read_toml(path: Path) -> dict:
+    """The TOML table of a schedule file; a ScheduleError naming the file if it cannot be read."""
     try:
         with path.open("rb") as stream:
-            data = tomllib.load(stream)
+            return tomllib.load(stream)
     except FileNotFoundError:
         raise ScheduleError(f"{path}: shift schedule file not found") from None
     except tomllib.TOMLDecodeError as error:
         raise ScheduleError(f"{path}: not valid TOML: {error}") from None
+
+
+def read_schedule(path: str | Path, max_speed_per_gear=None) -> ShiftSchedule:
+    """Read and check a schedule TOML file; every error names the file (and the gear pair)."""
+    path = Path(path)
+    data = read_toml(path)
     where = str(path)
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.schedules.files import _array, _numbers, _string, load_schedule
+from orchestrator.schedules.files import _array, _numbers, _string, load_schedule, read_toml
 from orchestrator.schedules.schedule import (
     KMH, ScheduleError, ShiftSchedule, _frozen, check_schedule, check_speed_ranges,
 )
@@ -144,13 +144,7 @@ def load_any_schedule(name_or_path: str | Path) -> ShiftSchedule | ThreeParamete
 def read_three_parameter_schedule(path: str | Path) -> ThreeParameterSchedule:
     """Read and check a three-parameter schedule file; errors name the file and gear pair."""
     path = Path(path)
-    try:
-        with path.open("rb") as stream:
-            data = tomllib.load(stream)
-    except FileNotFoundError:
-        raise ScheduleError(f"{path}: shift schedule file not found") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ScheduleError(f"{path}: not valid TOML: {error}") from None
+    data = read_toml(path)
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
         raise ScheduleError(f"{path}: unknown key(s) {', '.join(unknown)}; expected {', '.join(sorted(_TOP_KEYS))}")
