@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.fmi import FmuArchiveError, FmuError, FmuSlave, check_archive
+from orchestrator.fmi import FmuArchiveError, FmuDescriptionError, FmuError, FmuSlave, check_archive
 
 FMUS = Path(__file__).resolve().parents[1] / "fmus"
 ENGINE = FMUS / "Engine.fmu"
@@ -111,12 +111,8 @@ def test_model_exchange_only_fmu_is_refused(tmp_path):
 def test_missing_platform_binary_is_refused_before_loading(tmp_path):
     path = rewrite(ENGINE, tmp_path / "NoBinary.fmu",
                    lambda name, data: None if name.startswith("binaries/") else (name, data))
-    engine = FmuSlave("engine", path)
-    try:
-        with pytest.raises(FmuError, match="no binary for linux64.*fmpy compile"):
-            engine.initialize(0.0)
-    finally:
-        engine.terminate()
+    with pytest.raises(FmuDescriptionError, match="no binary for linux64.*fmpy compile"):
+        FmuSlave("engine", path)
 
 
 @pytest.mark.parametrize("member, message", [

@@ -1,4 +1,4 @@
-"""Checks of an FMU archive before anything in it is extracted or loaded."""
+"""Checks of an FMU (or SSP) archive before anything in it is extracted or loaded."""
 
 from __future__ import annotations
 
@@ -17,14 +17,15 @@ class FmuArchiveError(ValueError):
     """The FMU file is not a safe, well-formed FMU archive."""
 
 
-def check_archive(path: Path) -> None:
-    """Refuse archives with absolute paths, '..', links, or absurd sizes."""
+def check_archive(path: Path, required: str = "modelDescription.xml") -> None:
+    """Refuse archives with absolute paths, '..', links, absurd sizes, or without the ``required`` member."""
+    what = "SSP" if required.endswith(".ssd") else "FMU"
     if not path.is_file():
-        raise FmuArchiveError(f"{path}: FMU file not found")
+        raise FmuArchiveError(f"{path}: {what} file not found")
     try:
         archive = zipfile.ZipFile(path)
     except zipfile.BadZipFile:
-        raise FmuArchiveError(f"{path}: not an FMU (not a zip archive)") from None
+        raise FmuArchiveError(f"{path}: not an {what} (not a zip archive)") from None
     with archive:
         members = archive.infolist()
         if len(members) > MAX_MEMBERS:
@@ -43,13 +44,13 @@ def check_archive(path: Path) -> None:
                 raise FmuArchiveError(f"{path}: member '{member.filename}' is compressed suspiciously well")
         if total > MAX_TOTAL_BYTES:
             raise FmuArchiveError(f"{path}: unpacks to {total} bytes, more than {MAX_TOTAL_BYTES}")
-        if "modelDescription.xml" not in archive.namelist():
-            raise FmuArchiveError(f"{path}: no modelDescription.xml at the top of the archive")
+        if required not in archive.namelist():
+            raise FmuArchiveError(f"{path}: no {required} at the top of the archive")
 
 
-def extract(path: Path) -> Path:
-    """Check and extract the FMU into a new temporary folder; return the folder."""
-    check_archive(path)
+def extract(path: Path, required: str = "modelDescription.xml") -> Path:
+    """Check and extract the archive into a new temporary folder; return the folder."""
+    check_archive(path, required)
     folder = Path(tempfile.mkdtemp(prefix=f"driveline-{path.stem}-"))
     try:
         with zipfile.ZipFile(path) as archive:

@@ -10,19 +10,21 @@ from __future__ import annotations
 
 import ctypes
 import difflib
+import math
 import shutil
 from collections.abc import Mapping
 from functools import partial
 from pathlib import Path
 
 import numpy as np
-from fmpy import platform_tuple, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 from fmpy.fmi3 import FMU3Slave
 
 from orchestrator.component import Component, Port
 from orchestrator.fmi.archive import check_archive, extract
+from orchestrator.fmi.description import check_description
 
 #: FMI status labels; the last one stands for an FMI 3 doStep that set terminateSimulation
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending", "a request to terminate the simulation")
@@ -67,11 +69,10 @@ class _Buffer:
 
 
 class _Fmi2:
-    """FMI 2.0 calls: fmpy's FMU2Slave, Real/Integer/Boolean, binaries/linux64."""
+    """FMI 2.0 calls: fmpy's FMU2Slave, Real/Integer/Boolean."""
 
     slave_class = FMU2Slave
     prefix = "fmi2"
-    platform = "linux64"
     #: port kind -> (FMI type name, ctypes type, numpy dtype)
     types = {"Real": ("Real", ctypes.c_double, np.float64), "Integer": ("Integer", ctypes.c_int, np.int32),
              "Boolean": ("Boolean", ctypes.c_int, np.int32)}
@@ -109,11 +110,10 @@ class _Fmi2:
 
 
 class _Fmi3(_Fmi2):
-    """FMI 3.0 calls: fmpy's FMU3Slave, Float64/Int32/Boolean, no event mode, binaries/<arch>-<os>."""
+    """FMI 3.0 calls: fmpy's FMU3Slave, Float64/Int32/Boolean, no event mode."""
 
     slave_class = FMU3Slave
     prefix = "fmi3"
-    platform = platform_tuple
     types = {"Real": ("Float64", ctypes.c_double, np.float64), "Integer": ("Int32", ctypes.c_int32, np.int32),
              "Boolean": ("Boolean", ctypes.c_bool, np.bool_)}
     counts_values = True
@@ -153,6 +153,7 @@ class FmuSlave(Component):
         self.path = Path(path)
         self.sample_time = sample_time
         check_archive(self.path)
+        check_description(self.path)
         try:
             description = read_model_description(str(self.path), validate=False)
         except Exception as error:
@@ -175,6 +176,7 @@ class FmuSlave(Component):
         self._in = self._buffers(inputs)
         self._out = self._buffers(outputs)
         self._y = np.zeros(len(outputs))
+        self._ones = np.ones(len(outputs))
         self._fmu: FMU2Slave | FMU3Slave | None = None
         self._folder: Path | None = None
         self._messages: list[str] = []
@@ -222,13 +224,7 @@ class FmuSlave(Component):
 
     def initialize(self, start_time: float) -> None:
         self._folder = extract(self.path)
-        description = self.description
-        platform = self._binding_type.platform
-        binary = self._folder / "binaries" / platform / f"{description.coSimulation.modelIdentifier}.so"
-        if not binary.exists():
-            raise FmuError(f"{self.path}: no binary for {platform} in the FMU; rebuild it from its sources "
-                           f"with 'fmpy compile {self.path}'")
-        binding = self._binding_type(description, self._folder, self.name, self._log)
+        binding = self._binding_type(self.description, self._folder, self.name, self._log)
         self._fmu = binding.fmu
         self._checked("instantiate", binding.instantiate)
         for key, value in self.parameters.items():
@@ -299,9 +295,17 @@ class FmuSlave(Component):
             if status > 1:
                 self._fail("getting outputs", status)
             if buffer.whole:
-                return buffer.values
-            y[buffer.positions] = buffer.values[:buffer.count]
+                y = buffer.values
+            else:
+                y[buffer.positions] = buffer.values[:buffer.count]
+        if not math.isfinite(y.dot(self._ones)):  # one cheap reduction: any NaN or inf output makes it so
+            self._refuse_non_finite(y)
         return y
+
+    def _refuse_non_finite(self, y: np.ndarray) -> None:
+        bad = [f"{port.name} = {value}" for port, value in zip(self.outputs, y) if not math.isfinite(value)]
+        if bad:  # else only the sum overflowed
+            raise FmuError(f"component {self.name!r} ({self.path.name}): non-finite output {', '.join(bad)}")
 
     def _fail(self, what: str, status: int) -> None:
         raise FmuError(f"component {self.name!r} ({self.path.name}): {what} returned "
