@@ -1,4 +1,5 @@
-"""The ``driveline`` command: run a cycle, export the FMUs, benchmark, print the shift chart."""
+"""The ``driveline`` command: run a cycle, export the FMUs, benchmark, print the shift chart;
+simulate any FMU or SSP, describe an FMU, export the plant as SSP."""
 
 from __future__ import annotations
 
@@ -75,10 +76,7 @@ def command_run(args: argparse.Namespace) -> int:
     try:
         output = _run_system(args) if args.system else run_cycle(config)
     except SimulationError as error:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        path = error.partial_result.write_csv(out_dir / "result.csv")
-        raise SimulationError(f"{error} (the result up to then is in {path}, marked incomplete)",
-                              error.component, error.time, error.partial_result) from None
+        raise _partial_written(error, out_dir / "result.csv") from None
     out_dir.mkdir(parents=True, exist_ok=True)
     result = output.result
     for name in ("result.csv", "result.parquet", "result.mat"):
@@ -256,6 +254,46 @@ def command_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _partial_written(error: SimulationError, path: Path, quoted_header: bool = False) -> SimulationError:
+    """``error``, saying where the result recorded until it (``complete = false`` in its metadata) was written."""
+    written = error.partial_result.write_csv(path, quoted_header=quoted_header)
+    return SimulationError(f"{error} (the result up to then is in {written}, marked incomplete)",
+                           error.component, error.time, error.partial_result)
+
+
+def command_simulate(args: argparse.Namespace) -> int:
+    from orchestrator.simulate import simulate
+
+    model = Path(args.model)
+    out = Path(args.out or f"{model.stem}_out.csv")
+    try:
+        result = simulate(model, args.inputs, args.stop, args.step)
+    except SimulationError as error:
+        raise _partial_written(error, out, quoted_header=True) from None
+    result.write_csv(out, quoted_header=True)
+    config = result.metadata["config"]
+    print(f"simulated {model} from {config['start_time']:g} to {config['stop_time']:g} s, step "
+          f"{config['step_size']:g} s; {len(result.signals.columns) - 1} outputs in {out}")
+    return 0
+
+
+def command_info(args: argparse.Namespace) -> int:
+    from orchestrator.fmi.info import describe_fmu
+
+    print(describe_fmu(args.fmu, args.all))
+    return 0
+
+
+def command_ssp_export(args: argparse.Namespace) -> int:
+    from orchestrator.ssp import export_plant, read_ssp
+
+    path = export_plant(args.vehicle, args.out)
+    with read_ssp(path) as ssp:
+        print(f"wrote {path}: system {ssp.name!r} of {', '.join(c.name for c in ssp.components)}; open inputs "
+              f"{', '.join(ssp.inputs)}; open outputs {', '.join(ssp.outputs)}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     main = argparse.ArgumentParser(prog="driveline", description=__doc__)
     commands = main.add_subparsers(dest="command", required=True)
@@ -340,6 +378,31 @@ def parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--docs", default=str(Path(__file__).resolve().parents[1] / "docs"),
                            help="docs folder that gets results.md and figures/reproduce/")
     reproduce.set_defaults(handler=command_reproduce)
+
+    simulate = commands.add_parser("simulate", help="simulate one co-simulation FMU (FMI 2 or 3) or an SSP system "
+                                   "of them, inputs from a CSV, all outputs to a CSV (FMI cross-check format)")
+    simulate.add_argument("model", metavar="FMU|SSP", help="an .fmu, .ssp or .ssd file")
+    simulate.add_argument("--inputs", metavar="CSV", help="column time (or time_s, s) first, then one per input "
+                          "(for an SSP: per open input connector); Real interpolated linearly, Integer/Boolean held")
+    simulate.add_argument("--stop", type=float, help="stop time (s); default: the default experiment's, "
+                          "else the last input time, else 1 s")
+    simulate.add_argument("--step", type=float, help="macro step (s); default: the FMU's default step size "
+                          "(SSP: the smallest of its FMUs'), else 1/500 of the run")
+    simulate.add_argument("--out", metavar="CSV", help="result file (default: <model>_out.csv)")
+    simulate.set_defaults(handler=command_simulate)
+
+    info = commands.add_parser("info", help="print an FMU's interface: version, tool, capabilities, variables")
+    info.add_argument("fmu", help="an .fmu file")
+    info.add_argument("--all", action="store_true", help="list every variable, not only inputs and outputs")
+    info.set_defaults(handler=command_info)
+
+    ssp = commands.add_parser("ssp", help="SSP 1.0 system files")
+    ssp_commands = ssp.add_subparsers(dest="ssp_command", required=True)
+    ssp_export = ssp_commands.add_parser("export", help="the car's plant (engine, converter, vehicle FMUs, their "
+                                         "parameters and connections) as an .ssp, open where the Python blocks connect")
+    ssp_export.add_argument("--vehicle", default="paper", help="vehicle name or TOML file (the parameter values)")
+    ssp_export.add_argument("--out", required=True, metavar="FILE.ssp", help="the SSP file to write")
+    ssp_export.set_defaults(handler=command_ssp_export)
     return main
 
 

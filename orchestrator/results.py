@@ -7,6 +7,7 @@ write leaves nothing half-written behind.
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import sys
@@ -49,12 +50,16 @@ class Result:
         """Write in the format the suffix names: ``.csv``, ``.parquet`` or ``.mat``."""
         return _by_suffix(path, {".csv": self.write_csv, ".parquet": self.write_parquet, ".mat": self.write_mat})(path)
 
-    def write_csv(self, path: str | Path) -> Path:
-        """Plain CSV, ``time`` first; units and metadata go to ``<stem>.meta.json`` beside it."""
+    def write_csv(self, path: str | Path, quoted_header: bool = False) -> Path:
+        """Plain CSV, ``time`` first; units and metadata go to ``<stem>.meta.json`` beside it.
+
+        ``quoted_header``: names in double quotes, as in the FMI cross-check format (FMPy's ``write_csv``).
+        """
         path = Path(path)
         sidecar = _json({"units": self.units, "metadata": self.metadata})
         with _atomic(path) as data_tmp, _atomic(_sidecar_path(path)) as meta_tmp:
-            self._time_first().to_csv(data_tmp, index=False)
+            self._time_first().to_csv(data_tmp, index=False,
+                                      quoting=csv.QUOTE_NONNUMERIC if quoted_header else csv.QUOTE_MINIMAL)
             meta_tmp.write_text(sidecar, encoding="utf-8")
         return path
 

@@ -1,0 +1,52 @@
+"""A readable summary of an FMU's interface (``driveline info``), read after the safety checks."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fmpy import read_model_description
+
+from orchestrator.fmi.archive import check_archive
+from orchestrator.fmi.description import check_description
+
+CAPABILITIES = ("canHandleVariableCommunicationStepSize", "canGetAndSetFMUstate", "canSerializeFMUstate",
+                "canInterpolateInputs", "providesDirectionalDerivative", "providesAdjointDerivatives",
+                "providesIntermediateUpdate", "hasEventMode", "needsCompletedIntegratorStep")
+_COLUMNS = ("name", "causality", "variability", "type", "unit", "start", "description")
+
+
+def describe_fmu(path: str | Path, all_variables: bool = False) -> str:
+    """FMI version, model, tool, capabilities and variables; parameters only counted unless ``all_variables``."""
+    path = Path(path)
+    check_archive(path)
+    check_description(path, binary=False)
+    md = read_model_description(str(path), validate=False)
+    lines = [f"{path}", f"  FMI version      {md.fmiVersion}", f"  model name       {md.modelName}"]
+    lines += [f"  {label:<16} {value}" for label, value in (
+        ("description", md.description), ("generation tool", md.generationTool),
+        ("GUID" if md.fmiVersion.startswith("2.") else "token", md.guid),  # fmpy keeps FMI 3's token in guid
+    ) if value]
+    for kind, interface in (("co-simulation", md.coSimulation), ("model exchange", md.modelExchange)):
+        if interface is not None:
+            flags = [name for name in CAPABILITIES if getattr(interface, name, False) is True]
+            lines.append(f"  {kind:<16} {interface.modelIdentifier}: {', '.join(flags) or 'no optional capabilities'}")
+    experiment = md.defaultExperiment
+    if experiment is not None:
+        given = [f"{key} {getattr(experiment, key)}" for key in ("startTime", "stopTime", "stepSize", "tolerance")
+                 if getattr(experiment, key) is not None]
+        lines.append(f"  {'experiment':<16} {', '.join(given) or 'empty'}")
+    shown = [v for v in md.modelVariables if all_variables or v.causality in ("input", "output")]
+    rows = [[str(value) for value in (v.name, v.causality, v.variability, v.type, _unit(v),
+                                      "" if v.start is None else v.start, v.description or "")] for v in shown]
+    counts = {c: sum(v.causality == c for v in md.modelVariables) for c in ("parameter", "local", "independent")}
+    lines.append(f"variables: {len(md.modelVariables)} ("
+                 + ", ".join(f"{n} {c}" for c, n in counts.items() if n)
+                 + ("" if all_variables else "; inputs and outputs listed, --all lists all") + ")")
+    widths = [max(len(row[i]) for row in [list(_COLUMNS), *rows]) for i in range(len(_COLUMNS) - 1)]
+    for row in [list(_COLUMNS), *rows]:
+        lines.append("  " + "  ".join(cell.ljust(width) for cell, width in zip(row, widths)) + "  " + row[-1])
+    return "\n".join(lines)
+
+
+def _unit(variable) -> str:
+    return variable.unit or (variable.declaredType.unit if variable.declaredType else None) or ""
