@@ -212,6 +212,7 @@ class Master:
         period = math.lcm(*self._every)
         plans = [self._due(phase) for phase in range(period)]
         tail = n_steps - max(self._every)  # from here on a slow block's step may need shortening
+        ones = np.ones_like(values)
         try:
             for n in range(n_steps):
                 t = t0 + n * h
@@ -224,6 +225,11 @@ class Master:
                 if jacobi:
                     for component, _, _, get_outputs, _, outputs, _ in due:
                         values[outputs] = get_outputs()
+                if not math.isfinite(values.dot(ones)):  # one reduction finds any NaN or inf signal
+                    bad = self._non_finite_signal(values)
+                    if bad is not None:
+                        component = self.system.components[bad.component]
+                        raise FloatingPointError(f"{bad} = {values[self._slots[bad]]} is not finite")
                 if (n + 1) % record_every == 0 or n + 1 == n_steps:
                     recording[row], recorded_steps[row] = values[record_index], n + 1
                     row += 1
@@ -235,6 +241,10 @@ class Master:
             raise _Failure(component, "in the step from", t, row) from exc
         if bar:
             bar.close(finished=True)
+
+    def _non_finite_signal(self, values: np.ndarray) -> Signal | None:
+        """The first signal that is NaN or infinite; ``None`` if only the sum overflowed."""
+        return next((signal for signal, slot in self._slots.items() if not math.isfinite(values[slot])), None)
 
     def _due(self, phase: int, steps_left: int | None = None) -> list[tuple]:
         """What steps at macro steps ``n`` with ``n % period == phase``, with its step size.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import re
 import zipfile
 from pathlib import Path
@@ -9,8 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.fmi import FmuDescriptionError, FmuError, FmuSlave, check_description
+from orchestrator.fmi import FmuDescriptionError, FmuSlave, check_description
 from orchestrator.fmi.description import parse_xml
+from orchestrator.master import Master, SimulationError
+from orchestrator.system import System
 from test_fmi_slave import rewrite
 
 FMUS = Path(__file__).resolve().parents[1] / "fmus"
@@ -102,22 +105,25 @@ def test_entity_bomb_is_refused_without_expanding():
         parse_xml(bomb, "bomb.xml")
 
 
-def test_a_nan_output_of_an_fmu_that_reports_ok_is_caught_by_name():
-    """A foreign FMU that returns NaN with status OK: the slave names the component and the variable."""
+def test_a_nan_output_of_an_fmu_that_reports_ok_stops_the_run_by_name():
+    """A foreign FMU that returns NaN with status OK: the master names component, variable and time."""
     engine = FmuSlave("engine", ENGINE)
-    engine.initialize(0.0)
-    try:
-        engine.set_inputs(np.array([0.5, 0.0]))
-        assert np.isfinite(engine.get_outputs()).all()
-        (call, buffer), = engine._getters
+    original, calls = engine.get_outputs, itertools.count(1)
 
-        def nan_torque():
-            status = call()
-            buffer.values[1] = np.nan  # brakeTorque
-            return status
+    def nan_torque_from_a_tenth_of_a_second():
+        y = original().copy()
+        if next(calls) > 10:  # after initialisation and a few steps
+            y[1] = np.nan  # brakeTorque
+        return y
 
-        engine._getters = [(nan_torque, buffer)]
-        with pytest.raises(FmuError, match=r"'engine' \(Engine.fmu\): non-finite output brakeTorque = nan"):
-            engine.get_outputs()
-    finally:
-        engine.terminate()
+    engine.get_outputs = nan_torque_from_a_tenth_of_a_second
+    system = System()
+    system.add(engine)
+    system.fix("engine.pedal", 0.5)
+    system.fix("engine.loadTorque", 0.0)
+    with pytest.raises(SimulationError, match=r"component 'engine' failed in the step from t = 0\.0\d+ s: "
+                                              r"engine.brakeTorque = nan is not finite") as failure:
+        Master(system).run(1.0)
+    partial = failure.value.partial_result
+    assert not partial.complete and 0 < len(partial.signals) < 101
+    assert np.isfinite(partial.signals["engine.brakeTorque"]).all()  # what was recorded before it

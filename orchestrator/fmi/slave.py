@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import ctypes
 import difflib
-import math
 import shutil
 from collections.abc import Mapping
 from functools import partial
@@ -176,7 +175,6 @@ class FmuSlave(Component):
         self._in = self._buffers(inputs)
         self._out = self._buffers(outputs)
         self._y = np.zeros(len(outputs))
-        self._ones = np.ones(len(outputs))
         self._fmu: FMU2Slave | FMU3Slave | None = None
         self._folder: Path | None = None
         self._messages: list[str] = []
@@ -298,14 +296,7 @@ class FmuSlave(Component):
                 y = buffer.values
             else:
                 y[buffer.positions] = buffer.values[:buffer.count]
-        if not math.isfinite(y.dot(self._ones)):  # one cheap reduction: any NaN or inf output makes it so
-            self._refuse_non_finite(y)
         return y
-
-    def _refuse_non_finite(self, y: np.ndarray) -> None:
-        bad = [f"{port.name} = {value}" for port, value in zip(self.outputs, y) if not math.isfinite(value)]
-        if bad:  # else only the sum overflowed
-            raise FmuError(f"component {self.name!r} ({self.path.name}): non-finite output {', '.join(bad)}")
 
     def _fail(self, what: str, status: int) -> None:
         raise FmuError(f"component {self.name!r} ({self.path.name}): {what} returned "
