@@ -292,3 +292,17 @@ def test_progress_bar_only_when_asked_and_slow(monkeypatch, capsys):
     Master(reversed_chain(), step_size=0.01, progress=True).run(stop_time=1.0)
     err = capsys.readouterr().err
     assert "100.0%" in err and err.endswith("\n")
+
+
+def test_a_non_finite_signal_stops_the_run_naming_component_variable_and_time():
+    # clock -> boom: boom.y becomes inf once its input reaches 0.3 s, i.e. in the step from 0.2 s
+    class Blowup(Gain):
+        def update_outputs(self):
+            self.y[0] = np.inf if self.u[0] >= 0.3 - 1e-9 else self.u[0]
+
+    system = System([Clock("clock"), Blowup("boom", 1.0)], ["clock.y -> boom.u"])
+    with pytest.raises(SimulationError, match=r"component 'boom' failed in the step from t = 0\.2 s: "
+                                              r"boom\.y = inf is not finite") as failure:
+        Master(system, step_size=0.1).run(stop_time=1.0)
+    partial = failure.value.partial_result
+    assert list(partial.signals["time"]) == pytest.approx([0.0, 0.1, 0.2]) and not partial.complete
