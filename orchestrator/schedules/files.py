@@ -139,6 +139,11 @@ def write_schedule(schedule: ShiftSchedule, path: str | Path) -> Path:
             f"upshift_kmh = {_array(schedule.upshift[i] / KMH)}",
             f"downshift_kmh = {_array(schedule.downshift[i] / KMH)}",
         ]
+    return write_lines(path, lines)
+
+
+def write_lines(path: Path, lines: list[str]) -> Path:
+    """Write a schedule file's lines through a temporary file, so no half-written file stays."""
     temporary = path.with_name(path.name + ".tmp")
     temporary.write_text("\n".join(lines) + "\n", encoding="utf-8")
     temporary.replace(path)

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.schedules.files import _array, _numbers, _string, load_schedule, read_toml
+from orchestrator.schedules.files import _array, _numbers, _string, load_schedule, read_toml, write_lines
 from orchestrator.schedules.schedule import (
     KMH, ScheduleError, ShiftSchedule, _frozen, check_schedule, check_speed_ranges,
 )
@@ -190,10 +190,7 @@ def write_three_parameter_schedule(schedule: ThreeParameterSchedule, path: str |
         for key, values in (("upshift_kmh", schedule.upshift[i]), ("downshift_kmh", schedule.downshift[i])):
             rows = ",\n".join(f"    {_array(row / KMH)}" for row in values)
             lines.append(f"{key} = [\n{rows},\n]")
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    temporary.replace(path)
-    return path
+    return write_lines(path, lines)
 
 
 def _row(value, length: int, label: str) -> list[float]:
