@@ -57,7 +57,7 @@ class Result:
         """
         path = Path(path)
         sidecar = _json({"units": self.units, "metadata": self.metadata})
-        with _atomic(path) as data_tmp, _atomic(_sidecar_path(path)) as meta_tmp:
+        with atomic_write(path) as data_tmp, atomic_write(_sidecar_path(path)) as meta_tmp:
             self._time_first().to_csv(data_tmp, index=False,
                                       quoting=csv.QUOTE_NONNUMERIC if quoted_header else csv.QUOTE_MINIMAL)
             meta_tmp.write_text(sidecar, encoding="utf-8")
@@ -72,7 +72,7 @@ class Result:
         table = pa.Table.from_pandas(self._time_first(), preserve_index=False)
         extra = {_PARQUET_KEY: _json({"units": self.units, "metadata": self.metadata}).encode()}
         table = table.replace_schema_metadata({**(table.schema.metadata or {}), **extra})
-        with _atomic(path) as tmp:
+        with atomic_write(path) as tmp:
             pq.write_table(table, tmp)
         return path
 
@@ -99,7 +99,7 @@ class Result:
             "blockName": "driveline",
             "metadata": _json(self.metadata),
         }
-        with _atomic(path) as tmp:
+        with atomic_write(path) as tmp:
             savemat(tmp, {variable: struct}, do_compression=True)
         return path
 
@@ -188,7 +188,7 @@ def _sidecar_path(path: Path) -> Path:
 
 
 @contextmanager
-def _atomic(path: Path) -> Iterator[Path]:
+def atomic_write(path: Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success."""
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -298,6 +298,6 @@ def _plot_panel(signals: pd.DataFrame, panel: _Panel, path: Path) -> Path:
         right.set_ylabel(panel.right)
     if len(lines) > 1:
         left.legend(handles=lines, loc="best")
-    with _atomic(path) as tmp:
+    with atomic_write(path) as tmp:
         figure.savefig(tmp, format="png", dpi=120)
     return path

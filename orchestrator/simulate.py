@@ -17,9 +17,10 @@ import pandas as pd
 from orchestrator.component import Port, PythonBlock
 from orchestrator.fmi import FmuSlave
 from orchestrator.master import Master, SimulationError
+from orchestrator.names import did_you_mean
 from orchestrator.results import Result
 from orchestrator.ssp import SspSystem, read_ssp
-from orchestrator.system import Signal, System, _hint
+from orchestrator.system import Signal, System
 
 TIME_COLUMNS = ("time", "time_s")
 INPUTS = "inputs"  # the name of the block that plays the CSV
@@ -67,7 +68,7 @@ def read_inputs(path: str | Path, ports: dict[str, Port]) -> tuple[np.ndarray, d
     table.columns = [c.strip() for c in table.columns]
     for name in table.columns[1:]:
         if name not in ports:
-            raise ValueError(f"{path}: column {name!r} is no input" + _hint(name, ports, "the inputs"))
+            raise ValueError(f"{path}: column {name!r} is no input" + did_you_mean(name, ports, "the inputs"))
     for name in table.columns:
         values = pd.to_numeric(table[name], errors="coerce").to_numpy(dtype=float)
         bad = np.flatnonzero(~np.isfinite(values))

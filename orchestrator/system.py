@@ -32,7 +32,6 @@ TOML layout (FMU paths are relative to the TOML file)::
 
 from __future__ import annotations
 
-import difflib
 import functools
 import tomllib
 from collections import deque
@@ -41,6 +40,7 @@ from pathlib import Path
 from typing import Any, NamedTuple, TypeVar
 
 from orchestrator.component import Component, Port
+from orchestrator.names import did_you_mean
 
 BlockFactory = Callable[..., Component]
 """Builds a Python block: ``factory(name, **parameters) -> Component``."""
@@ -105,17 +105,6 @@ def register_block(name: str, factory: BlockFactory) -> None:
     if _BLOCKS.get(name, factory) is not factory:
         raise ValueError(f"a Python block named {name!r} is already registered")
     _BLOCKS[name] = factory
-
-
-def _hint(name: str, candidates: Iterable[str], what: str) -> str:
-    """A 'did you mean' suffix for an unknown ``name``, or the list of ``what`` there are."""
-    candidates = list(candidates)
-    close = difflib.get_close_matches(name, candidates, n=3)
-    if close:
-        return " (did you mean " + " or ".join(repr(c) for c in close) + "?)"
-    if candidates:
-        return f" ({what}: {', '.join(candidates)})"
-    return f" (there are no {what})"
 
 
 class System:
@@ -264,7 +253,7 @@ class System:
     def _port_problem(self, signal: Signal, direction: str) -> str | None:
         component = self.components.get(signal.component)
         if component is None:
-            return f"unknown component {signal.component!r} in {str(signal)!r}" + _hint(
+            return f"unknown component {signal.component!r} in {str(signal)!r}" + did_you_mean(
                 signal.component, self.components, "components"
             )
         ports = _ports(component, direction)
@@ -273,7 +262,7 @@ class System:
         other = {"input": "output", "output": "input"}.get(direction)
         if other and signal.port in _ports(component, other):
             return f"{str(signal)!r} is an {other}, where an {direction} is needed"
-        return f"component {signal.component!r} has no {direction} {signal.port!r}" + _hint(
+        return f"component {signal.component!r} has no {direction} {signal.port!r}" + did_you_mean(
             signal.port, ports, f"its {direction}s"
         )
 
@@ -348,7 +337,7 @@ def _build_component(name: str, spec: Mapping[str, Any], base: Path, fmu_factory
         block = spec.get("block")
         if block not in _BLOCKS:
             raise SystemDescriptionError(
-                f"component {name!r}: unknown Python block {block!r}" + _hint(str(block), _BLOCKS, "registered blocks")
+                f"component {name!r}: unknown Python block {block!r}" + did_you_mean(str(block), _BLOCKS, "registered blocks")
             )
         build = functools.partial(_BLOCKS[block], name, **parameters)
     else:
@@ -375,7 +364,7 @@ def _mapped(build: Callable[[], Component], spec: Mapping[str, Any], base: Path,
 def _refuse_unknown_keys(table: Mapping[str, Any], known: tuple[str, ...], what: str) -> None:
     unknown = [key for key in table if key not in known]
     if unknown:
-        raise SystemDescriptionError([f"unknown {what} {key!r}" + _hint(key, known, "known keys") for key in unknown])
+        raise SystemDescriptionError([f"unknown {what} {key!r}" + did_you_mean(key, known, "known keys") for key in unknown])
 
 
 def _describe_loop(loop: list[Signal]) -> str:

@@ -75,7 +75,7 @@ def test_bad_parameter_value_fails_initialisation_by_name():
 
 
 def test_unknown_parameter_lists_close_matches():
-    with pytest.raises(FmuError, match=r"no variable 'inertai'; did you mean inertia"):
+    with pytest.raises(FmuError, match=r"no variable 'inertai' \(did you mean 'inertia'"):
         FmuSlave("engine", ENGINE, {"inertai": 1.0})
 
 

@@ -141,7 +141,7 @@ def test_a_unit_nobody_defines_is_refused():
 
 def test_missing_variable_lists_close_matches():
     with pytest.raises(MappingError, match=r"role 'pedal' maps onto 'throttle_position', which the FMU does not "
-                                           r"have \(close matches: 'throttlePosition'"):
+                                           r"have \(did you mean 'throttlePosition'"):
         MappedFmu(FmuSlave("engine", SIMPLE), {"pedal": "throttle_position"})
 
 
@@ -152,7 +152,7 @@ def test_missing_variable_lists_close_matches():
     ({"speed": "T_load"}, "role 'speed' is an output of Engine.fmu, but 'T_load' is a continuous input"),
     ({"inertia": "engineSpeed"}, "role 'inertia' is a parameter of Engine.fmu, but 'engineSpeed' is a continuous output"),
     ({"sped": "engineSpeed"}, ("role 'sped' is no input, output or parameter of Engine.fmu, the FMU it replaces "
-                               "(close matches: 'speed'")),
+                               "(did you mean 'speed'")),
 ])
 def test_wrong_causality_against_the_replaced_fmu_is_refused(ports, message):
     with pytest.raises(MappingError, match=message.replace("(", r"\(").replace(")", r"\)")):

@@ -246,7 +246,7 @@ def plot_comparison(comparison: Comparison, out_dir: str | Path) -> list[Path]:
     """One PNG per signal: result over baseline with the tolerance tube, and the error below."""
     from matplotlib.figure import Figure
 
-    from orchestrator.results import _atomic
+    from orchestrator.results import atomic_write
 
     out_dir = Path(out_dir)
     paths = []
@@ -266,7 +266,7 @@ def plot_comparison(comparison: Comparison, out_dir: str | Path) -> list[Path]:
         for axes in (top, bottom):
             axes.grid(True, alpha=0.3)
         path = out_dir / f"{re.sub(r'[^A-Za-z0-9_.-]+', '_', s.name)}.png"
-        with _atomic(path) as tmp:
+        with atomic_write(path) as tmp:
             figure.savefig(tmp, format="png", dpi=110)
         paths.append(path)
     return paths

@@ -19,7 +19,7 @@ import numpy as np
 from orchestrator.analysis.drive import Drive, drive
 from orchestrator.analysis.wot import wot_test
 from orchestrator.cycles import DriveCycle, load_cycle
-from orchestrator.results import _atomic, plot_drive_cycle
+from orchestrator.results import atomic_write, plot_drive_cycle
 from orchestrator.schedules import write_schedule
 from orchestrator.schedules.acceleration import acceleration_curves, design_dynamic
 from orchestrator.schedules.economy import design_economy, design_economy_3p
@@ -144,7 +144,7 @@ def reproduce(out_dir: str | Path, vehicle_name: str = "paper") -> dict:
                                       for name, d in designed.items() if name != "economy_3p"},
         "upshift_cases": {name: _case_counts(d) for name, d in designed.items()},
     }
-    with _atomic(out / "table1.json") as tmp:
+    with atomic_write(out / "table1.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return summary
 
@@ -165,7 +165,7 @@ def _plot_cycle(cycle: DriveCycle, path: Path) -> Path:
     axes.set(title=f"Reference drive cycle {cycle.name}: {cycle.duration_s:g} s, {cycle.distance_m / 1000:.4f} km",
              xlabel="time (s)", ylabel="speed (km/h)")
     axes.grid(True, alpha=0.3)
-    with _atomic(path) as tmp:
+    with atomic_write(path) as tmp:
         figure.savefig(tmp, format="png", dpi=120)
     return path
 

@@ -21,7 +21,6 @@ FMU's own values.
 
 from __future__ import annotations
 
-import difflib
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
@@ -31,6 +30,7 @@ import numpy as np
 
 from orchestrator.component import Component, Port
 from orchestrator.fmi.slave import FmuSlave
+from orchestrator.names import did_you_mean
 from orchestrator.units import BASE_UNITS, UNITS, Unit, UnitError, conversion, si_name
 
 PORT_CAUSALITIES = ("input", "output")
@@ -98,7 +98,7 @@ class MappedFmu(Component):
             variable = slave.variables.get(name)
             if variable is None:
                 raise MappingError(f"{self._where}: role {role!r} maps onto {name!r}, which the FMU does not have"
-                                   + _close(name, slave.variables))
+                                   + did_you_mean(name, slave.variables))
             if name in role_of:
                 raise MappingError(f"{self._where}: roles {role_of[name]!r} and {role!r} both map onto {name!r}")
             expected = self._role_causality(role)
@@ -125,7 +125,7 @@ class MappedFmu(Component):
         variable = self._replaces.variables.get(role)
         if variable is None or variable.causality not in (*PORT_CAUSALITIES, "parameter"):
             raise MappingError(f"{self._where}: role {role!r} is no input, output or parameter of "
-                               f"{self._replaces.path.name}, the FMU it replaces" + _close(role, self._replaces.variables))
+                               f"{self._replaces.path.name}, the FMU it replaces" + did_you_mean(role, self._replaces.variables))
         return variable.causality
 
     def _check_parameter_roles(self, values: Mapping[str, float]) -> None:
@@ -154,7 +154,7 @@ class MappedFmu(Component):
         names = {port.name for port, _ in ports}
         for key in units:
             if key not in names:
-                raise MappingError(f"{self._where}: units names {key!r}, which is no port" + _close(key, names))
+                raise MappingError(f"{self._where}: units names {key!r}, which is no port" + did_you_mean(key, names))
 
     # -- ports and conversions ---------------------------------------------------------
 
@@ -250,6 +250,3 @@ def _a(word: str) -> str:
     return ("an " if word[0] in "aeiou" else "a ") + word
 
 
-def _close(name: str, candidates) -> str:
-    close = difflib.get_close_matches(name, list(candidates), n=3, cutoff=0.5)
-    return f" (close matches: {', '.join(repr(c) for c in close)})" if close else ""

@@ -9,7 +9,6 @@ lives in a small binding object, ``_Fmi2`` or ``_Fmi3``.
 from __future__ import annotations
 
 import ctypes
-import difflib
 import shutil
 from collections.abc import Mapping
 from functools import partial
@@ -24,6 +23,7 @@ from fmpy.fmi3 import FMU3Slave
 from orchestrator.component import Component, Port
 from orchestrator.fmi.archive import check_archive, extract
 from orchestrator.fmi.description import check_description
+from orchestrator.names import did_you_mean
 
 #: FMI status labels; the last one stands for an FMI 3 doStep that set terminateSimulation
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending", "a request to terminate the simulation")
@@ -201,9 +201,8 @@ class FmuSlave(Component):
         for key in parameters:
             variable = self.variables.get(key)
             if variable is None:
-                close = difflib.get_close_matches(key, list(self.variables), n=3)
-                hint = f"; did you mean {', '.join(close)}?" if close else ""
-                raise FmuError(f"{self.path}: component {self.name!r} has no variable {key!r}{hint}")
+                raise FmuError(f"{self.path}: component {self.name!r} has no variable {key!r}"
+                               + did_you_mean(key, self.variables))
             if variable.causality != "parameter" or variable.variability == "constant":
                 raise FmuError(f"{self.path}: {key!r} of component {self.name!r} is a "
                                f"{variable.variability} {variable.causality}, not a settable parameter")

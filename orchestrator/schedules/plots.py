@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from orchestrator.results import _atomic
+from orchestrator.results import atomic_write
 from orchestrator.schedules.acceleration import AccelerationCurves
 from orchestrator.schedules.schedule import ShiftSchedule
 from orchestrator.schedules.three_parameter import ThreeParameterSchedule
@@ -71,6 +71,6 @@ def _labels(schedule: ShiftSchedule | ThreeParameterSchedule) -> list[str]:
 def _save(figure, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with _atomic(path) as tmp:
+    with atomic_write(path) as tmp:
         figure.savefig(tmp, format="png", dpi=120)
     return path

@@ -23,8 +23,9 @@ from orchestrator.component import Component
 from orchestrator.fmi import FmuSlave, check_archive, check_description
 from orchestrator.fmi.archive import extract
 from orchestrator.fmi.description import parse_xml
+from orchestrator.names import did_you_mean
 from orchestrator.ssp.schema import FMU_TYPE, NAMESPACES, PARAMETER_SET_TYPE, SSD, SSD_FILE
-from orchestrator.system import Connection, FmuFactory, Signal, System, SystemDescriptionError, _hint
+from orchestrator.system import Connection, FmuFactory, Signal, System, SystemDescriptionError
 
 
 class SspError(ValueError):
@@ -102,7 +103,7 @@ class SspSystem:
     def _connector(self, connectors: dict, name: str, kind: str):
         if name not in connectors:
             raise SystemDescriptionError(f"SSP system {self.name!r} ({self.path}) has no open {kind} connector "
-                                         f"{name!r}" + _hint(name, connectors, f"its {kind} connectors"))
+                                         f"{name!r}" + did_you_mean(name, connectors, f"its {kind} connectors"))
         return connectors[name]
 
 
@@ -221,13 +222,13 @@ class _Reader:
                 raise self.fail(f"connection {shown}: the system has no input or output connector {connector!r}")
             return f"system {connectors[connector]}"
         if element not in self.causality:
-            raise self.fail(f"connection {shown}: no component {element!r}" + _hint(element, self.causality,
+            raise self.fail(f"connection {shown}: no component {element!r}" + did_you_mean(element, self.causality,
                                                                                     "components"))
         causality = self.causality[element].get(connector)
         if causality not in ("input", "output"):
             what = f"is a {causality}" if causality else "does not exist"
             raise self.fail(f"connection {shown}: {element}.{connector} {what}; connections join inputs and "
-                            "outputs" + (_hint(connector, self.causality[element], "its variables")
+                            "outputs" + (did_you_mean(connector, self.causality[element], "its variables")
                                          if not causality else ""))
         return causality
 

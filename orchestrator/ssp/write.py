@@ -17,7 +17,7 @@ import orchestrator
 from orchestrator.component import Port
 from orchestrator.fmi import FmuSlave
 from orchestrator.fmi.slave import KINDS
-from orchestrator.results import _atomic
+from orchestrator.results import atomic_write
 from orchestrator.ssp.schema import FMU_TYPE, SSC, SSD, SSD_FILE, SSV
 from orchestrator.system import Connection, Signal, System
 
@@ -84,7 +84,7 @@ def write_ssp(path: str | Path, system: System, inputs: Mapping[str, Sequence[Si
     resources = _resource_names(slaves)
     parameter_sets = {c: _parameter_set(slave, system) for c, slave in slaves.items()}
     ssd = _description(system, slaves, resources, inputs, outputs, name)
-    with _atomic(path) as tmp, zipfile.ZipFile(tmp, "w") as archive:
+    with atomic_write(path) as tmp, zipfile.ZipFile(tmp, "w") as archive:
         _add(archive, SSD_FILE, _xml(ssd), zipfile.ZIP_DEFLATED)
         for component, slave in slaves.items():
             if resources[component] not in archive.namelist():
