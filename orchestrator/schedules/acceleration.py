@@ -13,8 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from orchestrator.schedules.locked_driveline import LockedDriveline
-from orchestrator.schedules.schedule import ShiftSchedule
-from orchestrator.schedules.shift_points import ShiftDesign, downshift_text, first_crossing, shift_lines
+from orchestrator.schedules.shift_points import ShiftDesign, first_crossing, plain_design
 
 DEFAULT_PEDAL = tuple(np.round(np.linspace(0.0, 1.0, 11), 10))  #: every 10 %
 
@@ -54,14 +53,7 @@ def design_dynamic(driveline: LockedDriveline, pedal: Sequence[float] = DEFAULT_
     """The best-acceleration schedule at the ``pedal`` breakpoints (1), buffer zone A (1)."""
     pedal = np.asarray(pedal, float)
     points = [[best_acceleration_upshift(driveline, gear, p) for p in pedal] for gear in range(1, driveline.gears)]
-    raw = np.array([[speed for speed, _ in row] for row in points])
-    cases = np.array([[case for _, case in row] for row in points])
-    upshift, downshift_lines = shift_lines(raw, buffer_zone, downshift)
-    description = (
-        "Best acceleration, paper III.A: upshift n->n+1 where a_n = a_n+1 (eq. 16) on the locked "
-        f"driveline (eq. 13-15); {downshift_text(buffer_zone, downshift)}. Designed by "
-        "orchestrator.schedules.acceleration (docs/design.md)."
-    )
-    schedule = ShiftSchedule(name, pedal, upshift, downshift_lines, description)
-    schedule.check_speed_ranges(driveline.max_speed_per_gear())
-    return ShiftDesign(schedule, raw, cases)
+    return plain_design(driveline, pedal, points, buffer_zone, downshift, name,
+                        "Best acceleration, paper III.A: upshift n->n+1 where a_n = a_n+1 (eq. 16) on the locked "
+                        "driveline (eq. 13-15); {downshift}. Designed by orchestrator.schedules.acceleration "
+                        "(docs/design.md).")

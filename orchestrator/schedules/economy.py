@@ -24,9 +24,8 @@ import numpy as np
 
 from orchestrator.schedules.acceleration import DEFAULT_PEDAL
 from orchestrator.schedules.locked_driveline import LockedDriveline
-from orchestrator.schedules.schedule import ShiftSchedule
 from orchestrator.schedules.shift_points import (
-    HIGHER_GEAR_LOWEST, ShiftDesign, choose_root, downshift_text, shift_lines,
+    HIGHER_GEAR_LOWEST, ShiftDesign, choose_root, downshift_text, plain_design, shift_lines,
 )
 from orchestrator.schedules.three_parameter import ThreeParameterSchedule
 
@@ -157,18 +156,10 @@ def design_economy(driveline: LockedDriveline, pedal: Sequence[float] = DEFAULT_
     """The plain best-economy schedule (speed over pedal), buffer zone A (1)."""
     pedal = np.asarray(pedal, float)
     points = [[economy_upshift(driveline, gear, p) for p in pedal] for gear in range(1, driveline.gears)]
-    raw = np.array([[point[0] for point in row] for row in points])
-    cases = np.array([[point[1] for point in row] for row in points])
-    upshift, downshift_lines = shift_lines(raw, buffer_zone, downshift)
-    description = (
-        "Best fuel economy, paper III.B: upshift n->n+1 where Q_t,n = Q_t,n+1 (eq. 23-26) on the "
-        "locked driveline, at the acceleration the pedal gives in gear n at the shift speed; "
-        f"{downshift_text(buffer_zone, downshift)}. Designed by orchestrator.schedules.economy "
-        "(docs/design.md)."
-    )
-    schedule = ShiftSchedule(name, pedal, upshift, downshift_lines, description)
-    schedule.check_speed_ranges(driveline.max_speed_per_gear())
-    return ShiftDesign(schedule, raw, cases)
+    return plain_design(driveline, pedal, points, buffer_zone, downshift, name,
+                        "Best fuel economy, paper III.B: upshift n->n+1 where Q_t,n = Q_t,n+1 (eq. 23-26) on the "
+                        "locked driveline, at the acceleration the pedal gives in gear n at the shift speed; "
+                        "{downshift}. Designed by orchestrator.schedules.economy (docs/design.md).")
 
 
 def design_economy_3p(driveline: LockedDriveline, pedal: Sequence[float] = DEFAULT_PEDAL,

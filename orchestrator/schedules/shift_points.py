@@ -32,6 +32,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from orchestrator.schedules.rule import buffer_zone_downshift
+from orchestrator.schedules.schedule import ShiftSchedule
 
 HIGHER_GEAR_LOWEST = "higher gear's lowest speed"
 CROSSING = "crossing"
@@ -109,3 +110,18 @@ def downshift_text(buffer_zone: float, downshift: str) -> str:
         return f"downshift (1 - A) * upshift at each pedal, A = {buffer_zone:g} (eq. 17-18)"
     return (f"downshift (1 - A) * the pair's lowest upshift speed, A = {buffer_zone:g} (eq. 17-18 held "
             "at every pedal, docs/design.md)")
+
+
+def plain_design(driveline, pedal: np.ndarray, points: list[list[tuple]], buffer_zone: float, downshift: str,
+                 name: str, method: str) -> ShiftDesign:
+    """The schedule from upshift points ``(speed, case, ...)`` per gear pair and pedal, checked.
+
+    ``method`` is the description; its ``{downshift}`` is replaced by the downshift rule.
+    """
+    raw = np.array([[point[0] for point in row] for row in points])
+    cases = np.array([[point[1] for point in row] for row in points])
+    upshift, downshift_lines = shift_lines(raw, buffer_zone, downshift)
+    description = method.format(downshift=downshift_text(buffer_zone, downshift))
+    schedule = ShiftSchedule(name, pedal, upshift, downshift_lines, description)
+    schedule.check_speed_ranges(driveline.max_speed_per_gear())
+    return ShiftDesign(schedule, raw, cases)
