@@ -13,6 +13,15 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+#: Conversion factors, named by direction: a speed in m/s is ``MS_PER_KMH * (speed in km/h)``.
+MS_PER_KMH = 1 / 3.6
+KMH_PER_MS = 3.6
+MS_PER_MPH = 0.44704  # international mile per hour
+RAD_S_PER_RPM = math.pi / 30
+RPM_PER_RAD_S = 30 / math.pi
+KG_PER_G = 1e-3
+G_PER_KG = 1e3
+
 #: the SI base units FMI counts exponents of, in FMI's attribute order
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
@@ -47,16 +56,16 @@ UNITS: dict[str, Unit] = {
     "kg/m3": Unit({"kg": 1, "m": -3}), "s/rad": Unit({"s": 1, "rad": -1}), "N.s/m": Unit({"kg": 1, "s": -1}),
     "N.s2/m2": Unit({"kg": 1, "m": -1}),
     "%": Unit({}, 0.01),
-    "rpm": Unit(_SPEED, math.pi / 30),
-    "rpm/s": Unit({"rad": 1, "s": -2}, math.pi / 30),
-    "km/h": Unit({"m": 1, "s": -1}, 1 / 3.6),
+    "rpm": Unit(_SPEED, RAD_S_PER_RPM),
+    "rpm/s": Unit({"rad": 1, "s": -2}, RAD_S_PER_RPM),
+    "km/h": Unit({"m": 1, "s": -1}, MS_PER_KMH),
     "deg": Unit({"rad": 1}, math.pi / 180),
     "g": Unit({"kg": 1}, 1e-3),
     "g/s": Unit({"kg": 1, "s": -1}, 1e-3),
     "kW": Unit({"kg": 1, "m": 2, "s": -3}, 1e3),
     "g/kJ": Unit({"m": -2, "s": 2}, 1e-6),
-    "N.m/rpm": Unit({"kg": 1, "m": 2, "s": -1, "rad": -1}, 30 / math.pi),
-    "N.m/rpm2": Unit({"kg": 1, "m": 2, "rad": -2}, (30 / math.pi) ** 2),
+    "N.m/rpm": Unit({"kg": 1, "m": 2, "s": -1, "rad": -1}, RPM_PER_RAD_S),
+    "N.m/rpm2": Unit({"kg": 1, "m": 2, "rad": -2}, RPM_PER_RAD_S ** 2),
     "lbf.ft": Unit(_TORQUE, 0.45359237 * 9.80665 * 0.3048),  # pound-force (avoirdupois pound, g_n) x foot
 }
 
