@@ -4,20 +4,20 @@ model Engine
   constant Integer maxPedalPoints = 11 "Pedal breakpoints the torque map holds";
   constant Integer maxSpeedPoints = 16 "Speed breakpoints the torque and fuel maps hold";
   constant Integer maxFuelTorquePoints = 14 "Torque breakpoints the fuel map holds";
-  parameter Real inertia(unit = "kg.m2", min = 1e-6) = 2.7 "Engine flywheel moment of inertia J_e (paper, Appendix A)";
-  parameter Real impellerInertia(unit = "kg.m2", min = 0) = 0.05 "Torque-converter impeller moment of inertia J_p";
-  parameter Real initialSpeed(unit = "rad/s") = 83.7758040957278 "Crankshaft speed at the start";
-  parameter Real idleSpeed(unit = "rad/s") = 83.7758040957278 "Set point of the idle speed governor";
-  parameter Real idleGovernorGain(unit = "s/rad", min = 0) = 0.09549296585513721
+  parameter Types.Inertia inertia(min = 1e-6) = 2.7 "Engine flywheel moment of inertia J_e (paper, Appendix A)";
+  parameter Types.Inertia impellerInertia(min = 0) = 0.05 "Torque-converter impeller moment of inertia J_p";
+  parameter Types.AngularVelocity initialSpeed = 800*Units.rpm "Crankshaft speed at the start";
+  parameter Types.AngularVelocity idleSpeed = 800*Units.rpm "Set point of the idle speed governor";
+  parameter Real idleGovernorGain(unit = "s/rad", min = 0) = 0.01/Units.rpm
     "Pedal demand of the idle governor per rad/s below idle speed";
-  parameter Real revLimit(unit = "rad/s") = 523.5987755982989 "Speed at which the rev limiter has cut all fuel";
-  parameter Real revLimitBand(unit = "rad/s", min = 1e-6) = 10.471975511965976
+  parameter Types.AngularVelocity revLimit = 5000*Units.rpm "Speed at which the rev limiter has cut all fuel";
+  parameter Types.AngularVelocity revLimitBand(min = 1e-6) = 100*Units.rpm
     "Speed band below revLimit over which the rev limiter cuts fuel linearly";
-  parameter Real speedMin(unit = "rad/s") = 0 "Crankshaft speed cannot fall below this (stall guard)";
-  parameter Real speedMax(unit = "rad/s") = 628.3185307179587 "Crankshaft speed cannot rise above this";
-  parameter Real torqueMapPedal[maxPedalPoints](each unit = "1") = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0} "Pedal breakpoints of the torque map";
-  parameter Real torqueMapSpeed[maxSpeedPoints](each unit = "rad/s") = {104.71975511965977, 157.07963267948966, 209.43951023931953, 261.79938779914943, 314.1592653589793, 366.51914291880917, 418.87902047863906, 471.23889803846896, 523.5987755982989, 575.9586531581288, 628.3185307179587, 680.6784082777885, 733.0382858376184, 785.3981633974483, 837.7580409572782, 890.1179185171081} "Speed breakpoints of the torque map";
-  parameter Real torqueMap[maxPedalPoints, maxSpeedPoints](each unit = "N.m") = {
+  parameter Types.AngularVelocity speedMin = 0 "Crankshaft speed cannot fall below this (stall guard)";
+  parameter Types.AngularVelocity speedMax = 6000*Units.rpm "Crankshaft speed cannot rise above this";
+  parameter Types.DimensionlessRatio torqueMapPedal[maxPedalPoints] = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0} "Pedal breakpoints of the torque map";
+  parameter Types.AngularVelocity torqueMapSpeed[maxSpeedPoints] = {104.71975511965977, 157.07963267948966, 209.43951023931953, 261.79938779914943, 314.1592653589793, 366.51914291880917, 418.87902047863906, 471.23889803846896, 523.5987755982989, 575.9586531581288, 628.3185307179587, 680.6784082777885, 733.0382858376184, 785.3981633974483, 837.7580409572782, 890.1179185171081} "Speed breakpoints of the torque map";
+  parameter Types.Torque torqueMap[maxPedalPoints, maxSpeedPoints] = {
       {-21.642352, -34.312717, -48.215873, -63.351822, -79.720563, -97.322096, -116.156422, -136.223539, -157.523449, -157.523449, -157.523449, -157.523449, -157.523449, -157.523449, -157.523449, -157.523449},
       {-9.906978, -19.016397, -31.529238, -44.360589, -58.301453, -74.696535, -92.675732, -111.685342, -131.488063, -131.488063, -131.488063, -131.488063, -131.488063, -131.488063, -131.488063, -131.488063},
       {1.828395, -3.720078, -14.842603, -25.369356, -36.882342, -52.070973, -69.195042, -87.147144, -105.452677, -105.452677, -105.452677, -105.452677, -105.452677, -105.452677, -105.452677, -105.452677},
@@ -30,9 +30,9 @@ model Engine
       {83.976012, 103.354158, 101.963843, 107.569276, 113.051431, 106.307958, 95.169788, 84.620242, 76.795028, 76.795028, 76.795028, 76.795028, 76.795028, 76.795028, 76.795028, 76.795028},
       {95.711385, 118.650478, 118.650478, 126.56051, 134.470541, 128.933519, 118.650478, 109.158439, 102.830414, 102.830414, 102.830414, 102.830414, 102.830414, 102.830414, 102.830414, 102.830414}} "Brake torque over pedal (rows) and speed (columns)";
   parameter Boolean torqueMapExtrapolate = false "Extrapolate the torque map linearly instead of holding its edges";
-  parameter Real fuelMapSpeed[maxSpeedPoints](each unit = "rad/s") = {104.71975511965977, 157.07963267948966, 209.43951023931953, 261.79938779914943, 314.1592653589793, 366.51914291880917, 418.87902047863906, 471.23889803846896, 523.5987755982989, 575.9586531581288, 628.3185307179587, 680.6784082777885, 733.0382858376184, 785.3981633974483, 837.7580409572782, 890.1179185171081} "Speed breakpoints of the fuel map";
-  parameter Real fuelMapTorque[maxFuelTorquePoints](each unit = "N.m") = {15.82006369, 31.64012739, 47.46019108, 63.28025478, 79.10031847, 94.92038217, 110.7404459, 126.5605096, 142.3805733, 158.20063700000003, 174.02070070000002, 189.8407644, 205.66082810000003, 221.48089180000005} "Brake-torque breakpoints of the fuel map";
-  parameter Real fuelMap[maxSpeedPoints, maxFuelTorquePoints](each unit = "kg/s") = {
+  parameter Types.AngularVelocity fuelMapSpeed[maxSpeedPoints] = {104.71975511965977, 157.07963267948966, 209.43951023931953, 261.79938779914943, 314.1592653589793, 366.51914291880917, 418.87902047863906, 471.23889803846896, 523.5987755982989, 575.9586531581288, 628.3185307179587, 680.6784082777885, 733.0382858376184, 785.3981633974483, 837.7580409572782, 890.1179185171081} "Speed breakpoints of the fuel map";
+  parameter Types.Torque fuelMapTorque[maxFuelTorquePoints] = {15.82006369, 31.64012739, 47.46019108, 63.28025478, 79.10031847, 94.92038217, 110.7404459, 126.5605096, 142.3805733, 158.20063700000003, 174.02070070000002, 189.8407644, 205.66082810000003, 221.48089180000005} "Brake-torque breakpoints of the fuel map";
+  parameter Types.MassFlowRate fuelMap[maxSpeedPoints, maxFuelTorquePoints] = {
       {0.0003681495991, 0.0003865570791, 0.0004970019588, 0.0005890393586, 0.0006787758234, 0.0008007253781000001, 0.0009341796078, 0.001067633837, 0.0012010880662, 0.0013345422954000002, 0.0014679965245999998, 0.0016014507537999998, 0.0017349049830000006, 0.0018683592122000006},
       {0.0005522243986999999, 0.0005798356186, 0.0007040861083, 0.000842142208, 0.0009836497101000001, 0.0011265377729999999, 0.001304630142, 0.0015462283160000002, 0.0017878264900000004, 0.0020294246640000005, 0.0022710228380000003, 0.0025126210120000004, 0.0027542191860000006, 0.0029958173600000016},
       {0.0007362991982, 0.0007731141582, 0.0009111702578000001, 0.0011007673010000002, 0.001279319857, 0.001435783437, 0.0016750806760000001, 0.001988007835, 0.002300934994, 0.002613862153000001, 0.0029267893119999996, 0.0032397164709999995, 0.0035526436300000012, 0.003865570789000001},
@@ -50,18 +50,18 @@ model Engine
       {0.0036814959950000024, 0.004325757788000005, 0.005756939357000002, 0.006120487086, 0.007779461220000002, 0.009746760636999998, 0.011806097457000002, 0.013492682806999997, 0.015179268156999992, 0.01686585350700001, 0.018552438857000003, 0.020239024206999967, 0.02192560955699996, 0.02361219490699995},
       {0.003911589495000003, 0.004647888687000005, 0.006233232900999999, 0.006580674084999998, 0.008414519279000006, 0.010588902844999994, 0.012861076152000002, 0.014698372743999995, 0.01653566933599998, 0.018372965927999974, 0.020210262519999966, 0.02204755911199993, 0.023884855704000008, 0.025722152295999945}} "Fuel mass flow over speed (rows) and brake torque (columns)";
   parameter Boolean fuelMapExtrapolate = true "Extrapolate the fuel map linearly (Willans line) instead of holding its edges";
-  input Real pedal(unit = "1", start = 0) "Accelerator pedal position, 0 released .. 1 floored";
-  input Real loadTorque(unit = "N.m", start = 0) "Torque the torque-converter impeller takes from the crankshaft";
-  output Real speed(unit = "rad/s", start = initialSpeed, fixed = true) "Crankshaft speed";
-  output Real brakeTorque(unit = "N.m") "Brake torque from the torque map";
-  output Real brakePower(unit = "W") "Brake power";
-  output Real fuelMassFlow(unit = "kg/s") "Fuel mass flow, zero in overrun fuel cut-off";
-  output Real fuelMass(unit = "kg", start = 0, fixed = true, min = 0) "Fuel burnt since the start";
-  output Real throttle(unit = "1") "Torque demand after idle governor and rev limiter, 0..1";
+  input Types.DimensionlessRatio pedal(start = 0) "Accelerator pedal position, 0 released .. 1 floored";
+  input Types.Torque loadTorque(start = 0) "Torque the torque-converter impeller takes from the crankshaft";
+  output Types.AngularVelocity speed(start = initialSpeed, fixed = true) "Crankshaft speed";
+  output Types.Torque brakeTorque "Brake torque from the torque map";
+  output Types.Power brakePower "Brake power";
+  output Types.MassFlowRate fuelMassFlow "Fuel mass flow, zero in overrun fuel cut-off";
+  output Types.Mass fuelMass(start = 0, fixed = true, min = 0) "Fuel burnt since the start";
+  output Types.DimensionlessRatio throttle "Torque demand after idle governor and rev limiter, 0..1";
 protected
-  Real governorDemand(unit = "1") "Pedal demand of the idle speed governor";
-  Real revLimiterFactor(unit = "1") "1 below the rev-limiter band, falling to 0 at revLimit";
-  Real netTorque(unit = "N.m") "Brake torque minus load torque";
+  Types.DimensionlessRatio governorDemand "Pedal demand of the idle speed governor";
+  Types.DimensionlessRatio revLimiterFactor "1 below the rev-limiter band, falling to 0 at revLimit";
+  Types.Torque netTorque "Brake torque minus load torque";
 equation
   governorDemand = min(max(idleGovernorGain*(idleSpeed - speed), 0), 1);
   revLimiterFactor = min(max((revLimit - speed)/revLimitBand, 0), 1);
@@ -72,4 +72,26 @@ equation
   netTorque = brakeTorque - loadTorque;
   (inertia + impellerInertia)*der(speed) = if speed <= speedMin and netTorque < 0 or speed >= speedMax and netTorque > 0 then 0 else netTorque;
   der(fuelMass) = fuelMassFlow;
+  annotation(Documentation(info = "<html>
+<p>Mean-value model of a combustion engine: the torque averaged over the engine cycle, as in
+eq. (1) of Kirtane et al. (docs/model.md). One state, the crankshaft speed, and the fuel burnt.</p>
+<ul>
+<li>Eq. (1): the flywheel and the torque-converter impeller turn together,
+(J_e + J_p) dw/dt = T_b - T_load, where T_load (input <code>loadTorque</code>) is the torque
+the impeller takes. Below <code>speedMin</code> and above <code>speedMax</code> the speed is
+held (stall guard, integrator saturation).</li>
+<li>Idle governor: a proportional controller adds pedal below <code>idleSpeed</code>,
+demand = clip(k_g (w_idle - w), 0, 1); the torque demand is the larger of pedal and governor.</li>
+<li>Rev limiter: the demand falls linearly to zero over the last <code>revLimitBand</code>
+below <code>revLimit</code>.</li>
+<li>Brake torque T_b from the 2-D torque map over throttle and speed; brake power T_b w.</li>
+<li>Fuel mass flow from the 2-D fuel map over speed and brake torque, clipped at zero, and
+zero when the throttle is closed (overrun fuel cut-off); its integral is <code>fuelMass</code>.</li>
+</ul>
+<p>Defaults: the paper's car (Appendix A: J_e = 2.7 kg.m2) with the ADVISOR FC_CI54 diesel maps,
+idle at 800 rpm, rev limit 5000 rpm; the same numbers as orchestrator/vehicles/paper.toml.
+The maps hold up to 11 pedal x 16 speed and 16 speed x 14 torque breakpoints; smaller maps
+are padded without changing their values (orchestrator/tables.py). The map defaults are
+that padded data, in SI units: speeds 1000 to 8500 rpm in steps of 500 rpm, fuel flow in kg/s.</p>
+</html>"));
 end Engine;

@@ -18,6 +18,11 @@ package Tables "Linear interpolation in 1-D and 2-D tables"
       i := i + 1;
     end while;
     v := y[i] + (y[i + 1] - y[i])*(uc - x[i])/(x[i + 1] - x[i]);
+    annotation(Documentation(info = "<html>
+<p>v = y[i] + (y[i+1] - y[i]) (u - x[i]) / (x[i+1] - x[i]) on the segment x[i] .. x[i+1] that
+holds u; u is clamped to x[1] .. x[end] unless <code>extrapolate</code>, when the end segments
+are extended.</p>
+</html>"));
   end interp1;
 
   function interp2 "Bilinear interpolation in a 2-D table z(x1, x2)"
@@ -50,5 +55,19 @@ package Tables "Linear interpolation in 1-D and 2-D tables"
     s := (uc1 - x1[i])/(x1[i + 1] - x1[i]);
     t := (uc2 - x2[j])/(x2[j + 1] - x2[j]);
     v := (1 - s)*(1 - t)*z[i, j] + s*(1 - t)*z[i + 1, j] + (1 - s)*t*z[i, j + 1] + s*t*z[i + 1, j + 1];
+    annotation(Documentation(info = "<html>
+<p>Bilinear interpolation in the grid cell that holds (u1, u2): with s and t the fractions of
+the way along the cell, v = (1-s)(1-t) z[i,j] + s(1-t) z[i+1,j] + (1-s)t z[i,j+1] + st z[i+1,j+1];
+the inputs are clamped to the grid unless <code>extrapolate</code>.</p>
+</html>"));
   end interp2;
+  annotation(Documentation(info = "<html>
+<p>Linear (<code>interp1</code>) and bilinear (<code>interp2</code>) interpolation in tables
+given as Modelica arrays, with plain Modelica bodies (a <code>while</code> search, no external
+functions) that any Modelica tool compiles. Outside the breakpoints a table holds its edge values
+(<code>extrapolate = false</code>) or extends its edge segments linearly (<code>true</code>,
+Simulink's default). The project's exporter does not translate these bodies: it recognises the
+calls by name and emits CasADi linear interpolants with the same semantics, whose grid and
+values stay tunable FMU parameters (docs/export.md).</p>
+</html>"));
 end Tables;

@@ -1,24 +1,24 @@
 within Driveline;
 model TorqueConverter "Static torque converter (paper eq. 2-5): K-factor and torque ratio over speed ratio"
   constant Integer maxSpeedRatioPoints = 24 "Speed-ratio breakpoints the tables hold";
-  parameter Real speedRatioTable[maxSpeedRatioPoints](each unit = "1") = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.81, 0.82, 0.83, 0.84, 0.85, 0.86, 0.87, 0.88, 0.89, 0.9, 0.92, 0.94, 0.9599999999999999, 0.9799999999999998, 0.9999999999999997} "Speed-ratio breakpoints, turbine over impeller speed";
+  parameter Types.DimensionlessRatio speedRatioTable[maxSpeedRatioPoints] = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.81, 0.82, 0.83, 0.84, 0.85, 0.86, 0.87, 0.88, 0.89, 0.9, 0.92, 0.94, 0.9599999999999999, 0.9799999999999998, 0.9999999999999997} "Speed-ratio breakpoints, turbine over impeller speed";
   parameter Real kFactorTable[maxSpeedRatioPoints](each unit = "rad/(s.sqrt(N.m))") = {23.27124, 23.203492, 23.00025, 22.966376, 23.288177, 23.762408, 24.592314, 25.879515, 27.590138, 27.810317, 28.132117, 28.436981, 28.792655, 29.24995, 29.690308, 30.401656, 31.07913, 32.146152, 33.467227, 36.549735, 41.393675, 41.393675, 41.393675, 41.393675} "K-factor at the speed-ratio breakpoints";
-  parameter Real torqueRatioTable[maxSpeedRatioPoints](each unit = "1") = {2.232, 2.075, 1.975, 1.846, 1.72, 1.564, 1.409, 1.254, 1.096, 1.08, 1.061, 1.043, 1.028, 1.012, 1.002, 1.002, 1.001, 0.998, 0.999, 1.001, 1.002, 1.002, 1.002, 1.002} "Torque ratio, turbine over impeller torque, at the breakpoints";
+  parameter Types.DimensionlessRatio torqueRatioTable[maxSpeedRatioPoints] = {2.232, 2.075, 1.975, 1.846, 1.72, 1.564, 1.409, 1.254, 1.096, 1.08, 1.061, 1.043, 1.028, 1.012, 1.002, 1.002, 1.001, 0.998, 0.999, 1.001, 1.002, 1.002, 1.002, 1.002} "Torque ratio, turbine over impeller torque, at the breakpoints";
   parameter Boolean tableExtrapolate = false "Extrapolate the tables linearly instead of holding their edges";
   parameter Boolean couplingPoint = true
     "true: capacity falls linearly to zero between couplingStart and speed ratio 1, and above 1 the converter is a mirrored fluid coupling; false: the tables apply at every speed ratio, as in Simulink's sldemo_autotrans";
-  parameter Real couplingStart(unit = "1", min = 0, max = 0.999) = 0.94 "Speed ratio where the capacity starts falling to zero";
-  parameter Real speedEpsilon(unit = "rad/s", min = 1e-12) = 1e-3 "Speed below which a shaft counts as stopped in the speed ratio";
-  input Real impellerSpeed(unit = "rad/s", start = 0) "Impeller (engine) speed";
-  input Real turbineSpeed(unit = "rad/s", start = 0) "Turbine (gearbox input) speed";
-  output Real impellerTorque(unit = "N.m") "Torque the impeller takes from the engine, eq. (3); negative in overrun";
-  output Real turbineTorque(unit = "N.m") "Torque the turbine gives to the gearbox, eq. (2); negative in overrun";
-  output Real speedRatio(unit = "1") "Turbine over impeller speed";
+  parameter Types.DimensionlessRatio couplingStart(min = 0, max = 0.999) = 0.94 "Speed ratio where the capacity starts falling to zero";
+  parameter Types.AngularVelocity speedEpsilon(min = 1e-12) = 1e-3 "Speed below which a shaft counts as stopped in the speed ratio";
+  input Types.AngularVelocity impellerSpeed(start = 0) "Impeller (engine) speed";
+  input Types.AngularVelocity turbineSpeed(start = 0) "Turbine (gearbox input) speed";
+  output Types.Torque impellerTorque "Torque the impeller takes from the engine, eq. (3); negative in overrun";
+  output Types.Torque turbineTorque "Torque the turbine gives to the gearbox, eq. (2); negative in overrun";
+  output Types.DimensionlessRatio speedRatio "Turbine over impeller speed";
 protected
-  Real impellerSpeedForward(unit = "rad/s") = max(impellerSpeed, 0) "Impeller speed, forward only";
-  Real turbineSpeedForward(unit = "rad/s") = max(turbineSpeed, 0) "Turbine speed, forward only";
+  Types.AngularVelocity impellerSpeedForward = max(impellerSpeed, 0) "Impeller speed, forward only";
+  Types.AngularVelocity turbineSpeedForward = max(turbineSpeed, 0) "Turbine speed, forward only";
   Boolean overrun = couplingPoint and turbineSpeedForward > impellerSpeedForward "Turbine drives the impeller";
-  Real drivingRatio(unit = "1") "Speed ratio of the driven to the driving member, 0..1 with the coupling point";
+  Types.DimensionlessRatio drivingRatio "Speed ratio of the driven to the driving member, 0..1 with the coupling point";
   Real capacity(unit = "N.m.s2/rad2") "Driving torque over driving speed squared, 1/K^2";
 equation
   speedRatio = turbineSpeed/max(impellerSpeed, speedEpsilon);
@@ -33,4 +33,24 @@ equation
     elseif couplingPoint then capacity*impellerSpeedForward^2 else capacity*impellerSpeed^2;
   turbineTorque = if overrun then impellerTorque
     else Tables.interp1(speedRatioTable, torqueRatioTable, drivingRatio, tableExtrapolate)*impellerTorque;
+  annotation(Documentation(info = "<html>
+<p>Static torque converter after eq. (2)-(5) of Kirtane et al. (docs/model.md): no states,
+the torques follow from the two shaft speeds.</p>
+<ul>
+<li>Speed ratio SR = w_turbine / w_impeller (eq. 4, 5: the K-factor K(SR) and the torque
+ratio TR(SR) are 1-D tables over it).</li>
+<li>Eq. (3): the impeller torque is (w_impeller / K)^2, written here as capacity 1/K^2 times
+the speed squared; eq. (2): the turbine torque is TR times the impeller torque.</li>
+<li>Coupling point (<code>couplingPoint = true</code>): from <code>couplingStart</code> to
+SR = 1 the capacity falls linearly to zero, and when the turbine turns faster than the
+impeller (overrun, engine braking) the converter is a fluid coupling with the driving and
+driven members swapped: torque ratio 1, torques negative. The torque is continuous through
+SR = 1. With <code>couplingPoint = false</code> the tables apply at every speed ratio, as in
+Simulink's sldemo_autotrans.</li>
+<li>Speeds are clipped at zero and divisions use at least <code>speedEpsilon</code>, so a
+stopped engine is handled.</li>
+</ul>
+<p>Defaults: the MathWorks sldemo_autotrans converter shape with the K-factor scaled to a
+full-load stall speed of 2500 rpm, 21 points padded to the 24 the tables hold.</p>
+</html>"));
 end TorqueConverter;

@@ -3,41 +3,41 @@ model Vehicle
   "Gearbox, final drive, wheels and longitudinal vehicle dynamics (paper eq. 6-12)"
   constant Integer maxGears = 8 "Forward gears the gearbox holds";
   parameter Integer numberOfGears(min = 1, max = maxGears) = 5 "Forward gears in use";
-  parameter Real gearRatios[maxGears](each unit = "1", each min = 1e-6) = {3.65, 2.79, 1.8, 1.28, 1.0, 1.0, 1.0, 1.0} "Gear ratios R_TR, input over output speed; entries past numberOfGears unused";
-  parameter Real gearboxEfficiency(unit = "1", min = 1e-3, max = 1) = 0.9 "Gearbox efficiency eta_TR";
-  parameter Real inputInertia(unit = "kg.m2", min = 0) = 0.05 "Turbine and gearbox input shaft moment of inertia";
-  parameter Real finalDriveRatio(unit = "1", min = 1e-6) = 3.6 "Final drive ratio R_FDR";
-  parameter Real finalDriveEfficiency(unit = "1", min = 1e-3, max = 1) = 1 "Final drive efficiency eta_FDR";
-  parameter Real mass(unit = "kg", min = 1e-3) = 1100 "Vehicle mass m_v";
-  parameter Real wheelRadius(unit = "m", min = 1e-3) = 0.3 "Effective wheel radius R_w";
-  parameter Real wheelInertia(unit = "kg.m2", min = 0) = 2.4 "Moment of inertia of all wheels together";
-  parameter Real frontalArea(unit = "m2", min = 0) = 2 "Frontal area A_f";
+  parameter Types.DimensionlessRatio gearRatios[maxGears](each min = 1e-6) = {3.65, 2.79, 1.8, 1.28, 1.0, 1.0, 1.0, 1.0} "Gear ratios R_TR, input over output speed; entries past numberOfGears unused";
+  parameter Types.Efficiency gearboxEfficiency(min = 1e-3, max = 1) = 0.9 "Gearbox efficiency eta_TR";
+  parameter Types.Inertia inputInertia(min = 0) = 0.05 "Turbine and gearbox input shaft moment of inertia";
+  parameter Types.DimensionlessRatio finalDriveRatio(min = 1e-6) = 3.6 "Final drive ratio R_FDR";
+  parameter Types.Efficiency finalDriveEfficiency(min = 1e-3, max = 1) = 1 "Final drive efficiency eta_FDR";
+  parameter Types.Mass mass(min = 1e-3) = 1100 "Vehicle mass m_v";
+  parameter Types.Radius wheelRadius(min = 1e-3) = 0.3 "Effective wheel radius R_w";
+  parameter Types.Inertia wheelInertia(min = 0) = 2.4 "Moment of inertia of all wheels together";
+  parameter Types.Area frontalArea(min = 0) = 2 "Frontal area A_f";
   parameter Real dragCoefficient(unit = "1", min = 0) = 0.3 "Aerodynamic drag coefficient c_d";
-  parameter Real airDensity(unit = "kg/m3", min = 0) = 1.199 "Density of ambient air rho_a";
-  parameter Real rollingCoefficient(unit = "1", min = 0) = 0.012 "Rolling resistance coefficient c_r";
-  parameter Real roadLoadF0(unit = "N", min = 0) = 0 "Constant coast-down road load";
-  parameter Real roadLoadF1(unit = "N.s/m") = 0 "Coast-down road load per speed";
+  parameter Types.Density airDensity(min = 0) = 1.199 "Density of ambient air rho_a";
+  parameter Types.CoefficientOfFriction rollingCoefficient(min = 0) = 0.012 "Rolling resistance coefficient c_r";
+  parameter Types.Force roadLoadF0(min = 0) = 0 "Constant coast-down road load";
+  parameter Types.TranslationalDampingConstant roadLoadF1 = 0 "Coast-down road load per speed";
   parameter Real roadLoadF2(unit = "N.s2/m2") = 0 "Coast-down road load per speed squared";
-  parameter Real gravity(unit = "m/s2") = 9.80665 "Gravitational acceleration";
-  parameter Real standstillSpeed(unit = "m/s", min = 1e-9) = 0.01 "Speed below which friction forces fade out linearly";
-  parameter Real initialSpeed(unit = "m/s", min = 0) = 0 "Vehicle speed at the start";
+  parameter Types.Acceleration gravity = Constants.g_n "Gravitational acceleration";
+  parameter Types.Velocity standstillSpeed(min = 1e-9) = 0.01 "Speed below which friction forces fade out linearly";
+  parameter Types.Velocity initialSpeed(min = 0) = 0 "Vehicle speed at the start";
   constant Real gearNumbers[maxGears] = {1, 2, 3, 4, 5, 6, 7, 8} "Gear numbers, breakpoints of the ratio table";
   input Integer gear(start = 1) "Engaged gear, 1..numberOfGears; values outside are clamped";
-  input Real inputTorque(unit = "N.m", start = 0) "Torque into the gearbox (turbine torque)";
-  input Real brakeForce(unit = "N", start = 0) "Brake force at the tyres, >= 0, opposes motion";
-  input Real roadSlope(unit = "rad", start = 0) "Road inclination, positive uphill";
-  output Real speed(unit = "m/s", start = initialSpeed, fixed = true) "Vehicle speed v";
-  output Real distance(unit = "m", start = 0, fixed = true) "Distance travelled";
-  output Real acceleration(unit = "m/s2") "Vehicle acceleration dv/dt";
-  output Real inputSpeed(unit = "rad/s") "Gearbox input (turbine) speed";
-  output Real outputSpeed(unit = "rad/s") "Gearbox output (propeller shaft) speed";
-  output Real outputTorque(unit = "N.m") "Gearbox output torque, eq. (6)";
+  input Types.Torque inputTorque(start = 0) "Torque into the gearbox (turbine torque)";
+  input Types.Force brakeForce(start = 0) "Brake force at the tyres, >= 0, opposes motion";
+  input Types.Angle roadSlope(start = 0) "Road inclination, positive uphill";
+  output Types.Velocity speed(start = initialSpeed, fixed = true) "Vehicle speed v";
+  output Types.Length distance(start = 0, fixed = true) "Distance travelled";
+  output Types.Acceleration acceleration "Vehicle acceleration dv/dt";
+  output Types.AngularVelocity inputSpeed "Gearbox input (turbine) speed";
+  output Types.AngularVelocity outputSpeed "Gearbox output (propeller shaft) speed";
+  output Types.Torque outputTorque "Gearbox output torque, eq. (6)";
 protected
-  Real gearRatio(unit = "1") "Ratio of the engaged gear";
-  Real wheelTorque(unit = "N.m") "Torque at the driven wheels, eq. (8)";
-  Real resistance(unit = "N") "Rolling, constant road load and brake forces: friction that opposes motion";
-  Real drivingForce(unit = "N") "Wheel force minus aerodynamic, grade and speed-dependent road loads";
-  Real equivalentMass(unit = "kg", min = 0) "Vehicle mass plus the rotating inertias reflected to the wheels";
+  Types.DimensionlessRatio gearRatio "Ratio of the engaged gear";
+  Types.Torque wheelTorque "Torque at the driven wheels, eq. (8)";
+  Types.Force resistance "Rolling, constant road load and brake forces: friction that opposes motion";
+  Types.Force drivingForce "Wheel force minus aerodynamic, grade and speed-dependent road loads";
+  Types.Mass equivalentMass(min = 0) "Vehicle mass plus the rotating inertias reflected to the wheels";
 equation
   gearRatio = Tables.interp1(gearNumbers, gearRatios, min(max(gear, 1), numberOfGears), false);
   inputSpeed = speed/wheelRadius*finalDriveRatio*gearRatio;
@@ -51,4 +51,24 @@ equation
   equivalentMass*acceleration = drivingForce - resistance*min(max(speed/standstillSpeed, -1), 1);
   der(speed) = acceleration;
   der(distance) = speed;
+  annotation(Documentation(info = "<html>
+<p>Gearbox, final drive, wheels and longitudinal vehicle dynamics after eq. (6)-(12) of
+Kirtane et al. (docs/model.md). States: vehicle speed and distance.</p>
+<ul>
+<li>Gear ratio of the engaged gear (input <code>gear</code>, clamped to 1..numberOfGears).</li>
+<li>Speeds are kinematic: gearbox input speed = v / R_w R_FDR R_TR (eq. 7 without the
+efficiency: gears do not slip).</li>
+<li>Eq. (6), (8): output and wheel torque through gear and final drive, multiplied by the
+efficiency when power flows forward and divided by it when it flows back, so the losses
+always take power out.</li>
+<li>Eq. (9)-(12): m_eq dv/dt = T_w / R_w - F_aero - F_grade - F1 v - F2 v|v| - (F_roll + F0 + F_brake)
+clip(v / v_eps, -1, 1), with F_aero = 1/2 rho c_d A v|v| (eq. 9), F_roll = c_r m g cos(slope)
+(eq. 10), F_grade = m g sin(slope), and the rotating inertias reflected to the wheels in m_eq.
+Rolling resistance, constant road load and brake are friction: regularised below
+<code>standstillSpeed</code> so that they never drive the car.</li>
+</ul>
+<p>Defaults: the paper's car (Appendix A): 1100 kg, gear ratios 3.65, 2.79, 1.8, 1.28, 1, final
+drive 3.6, wheel radius 0.3 m, frontal area 2 m2, c_d 0.3, air density 1.199 kg/m3, efficiency
+0.9; gravity <code>Constants.g_n</code>.</p>
+</html>"));
 end Vehicle;

@@ -10,6 +10,7 @@ block of this plant is affine in its unknowns.
 
 from __future__ import annotations
 
+import copy
 import glob
 import logging
 import os
@@ -85,6 +86,7 @@ def load_explicit_model(package_dir: str, model_name: str) -> ExplicitModel:
         else:
             tree.extend(parsed)
 
+    _resolve_type_aliases(tree)
     package = os.path.basename(os.path.normpath(package_dir))
     intercepted = {f"{package}.{name}" for name in TABLE_FUNCTIONS}
     breakpoint_args: list[list[ca.MX]] = []
@@ -98,6 +100,80 @@ def load_explicit_model(package_dir: str, model_name: str) -> ExplicitModel:
     source_class = tree.classes[package].classes[model_name]
     return _make_explicit(model, source_class, patches.flat_class(f"{package}.{model_name}"),
                           breakpoint_args)
+
+
+BUILTIN_TYPES = ("Real", "Integer", "Boolean", "String")
+
+
+def _dotted(ref) -> str:
+    """``Types.Torque`` of a pymoca ComponentRef."""
+    parts = []
+    while ref is not None:
+        parts.append(ref.name)
+        ref = ref.child[0] if ref.child else None
+    return ".".join(parts)
+
+
+def _resolve_type_aliases(tree) -> None:
+    """Declare each component of a type alias (``type Torque = Real(final unit = "N.m")``)
+    as the builtin type it stands for, with the alias's modifications before its own.
+
+    pymoca 0.12 flattens a component of a short type class like one of a model class: it
+    drops the component's array dimensions and its ``input``/``output`` prefix. After this
+    rewrite the parsed tree is the one of ``Real x[n](unit = "N.m", ...)`` written by hand
+    (pymoca's parser keeps neither ``each`` nor ``final`` of a modification), so
+    ``parameter Types.AngularVelocity grid[16]`` flattens to 16 parameters with their unit.
+    Aliases of aliases (``type Radius = Length``) resolve through the chain; names resolve
+    from the declaring class outwards, as Modelica looks them up.
+    """
+    classes: dict[str, object] = {}
+
+    def collect(cls, name):
+        classes[name] = cls
+        for child_name, child in cls.classes.items():
+            collect(child, f"{name}.{child_name}" if name else child_name)
+
+    for name, cls in tree.classes.items():
+        collect(cls, name)
+
+    def lookup(reference: str, scope: str) -> str | None:
+        while True:
+            candidate = f"{scope}.{reference}" if scope else reference
+            if candidate in classes:
+                return candidate
+            if not scope:
+                return None
+            scope = scope.rpartition(".")[0]
+
+    def expand(name: str, seen=()) -> tuple[str, list] | None:
+        """(builtin type, modification arguments) of the alias ``name``, or None if no alias."""
+        cls = classes[name]
+        if not getattr(cls, "is_short_class_definition", False) or len(cls.extends) != 1 or name in seen:
+            return None
+        extends = cls.extends[0]
+        arguments = list(extends.class_modification.arguments) if extends.class_modification else []
+        base = _dotted(extends.component)
+        if base in BUILTIN_TYPES:
+            return base, arguments
+        target = lookup(base, name.rpartition(".")[0])
+        inner = expand(target, (*seen, name)) if target else None
+        return (inner[0], inner[1] + arguments) if inner else None
+
+    from pymoca import ast
+
+    for scope, cls in classes.items():
+        for symbol in cls.symbols.values():
+            reference = _dotted(symbol.type) if isinstance(symbol.type, ast.ComponentRef) else ""
+            if not reference or reference in BUILTIN_TYPES:
+                continue
+            target = lookup(reference, scope)
+            resolved = expand(target) if target else None
+            if resolved is None:
+                continue
+            builtin, arguments = resolved
+            symbol.type = ast.ComponentRef(name=builtin)
+            own = list(symbol.class_modification.arguments) if symbol.class_modification else []
+            symbol.class_modification = ast.ClassModification(arguments=copy.deepcopy(arguments) + own)
 
 
 class _TablePatches:
