@@ -1,10 +1,11 @@
 """The FMI 3.0 Co-Simulation model description of an explicit model.
 
 Same variables, value references, units and structure as the FMI 2.0 description
-(``fmu.py``), in FMI 3.0 terms: Float64/Int32/Boolean elements, value references instead
-of indices in ``derivative`` and ``dependencies``, the independent variable ``time``
-(value reference one past the model's variables, see ``runtime/model_core.h``), and no
-event mode, early return or intermediate update. The source checksum is an
+(``fmi2.py``; the parts both share come from ``description.py``), in FMI 3.0 terms:
+Float64/Int32/Boolean elements, value references instead of indices in ``derivative`` and
+``dependencies``, the independent variable ``time`` (value reference one past the model's
+variables, see ``runtime/model_core.h``), and no event mode, early return or intermediate
+update. The source checksum is an
 ``<Annotation type="driveline">`` (FMI 3.0's VendorAnnotations).
 """
 
@@ -12,7 +13,7 @@ from __future__ import annotations
 
 from xml.sax.saxutils import quoteattr
 
-from orchestrator.export.fmu import (
+from orchestrator.export.description import (
     COMMON_ELEMENTS,
     derivative_targets,
     generation_tool,
@@ -24,6 +25,10 @@ from orchestrator.export.fmu import (
 from orchestrator.export.modelica import ExplicitModel, Variable
 
 ELEMENTS = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+#: what the FMU build needs for this version: FMI binding (runtime/), fmpy's headers, binary folder
+BINDING = "fmi3.c"
+HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+PLATFORM = "x86_64-linux"
 
 
 def model_description(model: ExplicitModel, variables: list[Variable], identifier: str, checksum: str,

@@ -1,8 +1,10 @@
 """Explicit model -> FMI 2.0 or 3.0 Co-Simulation FMU (C sources, model description, binary).
 
 Both versions wrap the same generated model code and the same model core
-(``runtime/model_core.c``) in a thin binding (``runtime/fmi2.c``, ``runtime/fmi3.c``); this
-module writes the FMI 2.0 model description, ``orchestrator.export.fmi3`` the FMI 3.0 one.
+(``runtime/model_core.c``) in a thin binding (``runtime/fmi2.c``, ``runtime/fmi3.c``). This
+module is the one that chooses between the versions: ``fmi2.py`` and ``fmi3.py`` write the
+model descriptions (each on the shared parts in ``description.py``, neither importing the
+other) and name their binding, headers and binary folder.
 
 The FMU carries its C sources and a ``buildDescription.xml`` so that ``fmpy compile``
 or any FMI tool can rebuild it for another platform. Everything written depends only on
@@ -17,44 +19,44 @@ import subprocess
 import tempfile
 import uuid
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
+from types import ModuleType
 
 import casadi as ca
 
 import orchestrator
+from orchestrator.export import fmi2, fmi3
+from orchestrator.export.description import CORE_C_FILES
 from orchestrator.export.modelica import ExplicitModel, Variable
-from orchestrator.units import UNITS
 
 RUNTIME = Path(__file__).parent / "runtime"
 DEFAULT_INTERNAL_STEP = 1e-3  # s, RK4 sub-step
-
-#: display units offered to tools: unit -> (display unit, factor) with display = factor * value
-DISPLAY_UNITS = {"rad/s": ("rpm", 30 / 3.141592653589793), "m/s": ("km/h", 3.6),
-                 "kg/s": ("g/s", 1000.0), "W": ("kW", 1e-3), "rad": ("deg", 180 / 3.141592653589793)}
 CORE_SOURCES = ("model_core.c", "model_core.h")
 
 
 @dataclass(frozen=True)
 class FmiTarget:
-    """What differs between the FMI versions of an FMU: binding, headers, binary folder."""
+    """What differs between the FMI versions of an FMU: binding, headers, binary folder, description."""
 
     version: str
     binding: str
     headers: tuple[str, ...]
     platform: str
+    #: (model, variables, identifier, checksum, qualified name, token) -> modelDescription.xml text
+    describe: Callable[..., str]
+
+    @classmethod
+    def of(cls, version: str, module: ModuleType) -> FmiTarget:
+        return cls(version, module.BINDING, module.HEADERS, module.PLATFORM, module.model_description)
 
     @property
     def c_files(self) -> tuple[str, ...]:
-        return (self.binding, "model_core.c", "model_functions.c")
+        return (self.binding, *CORE_C_FILES)
 
 
-TARGETS = {
-    "2.0": FmiTarget("2.0", "fmi2.c", ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"), "linux64"),
-    "3.0": FmiTarget("3.0", "fmi3.c", ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
-                     "x86_64-linux"),
-}
+TARGETS = {"2.0": FmiTarget.of("2.0", fmi2), "3.0": FmiTarget.of("3.0", fmi3)}
 
 
 class FmuBuildError(RuntimeError):
@@ -75,7 +77,6 @@ def build_fmu(model: ExplicitModel, out_path: Path, checksum: str, qualified_nam
     target = TARGETS[fmi_version]
     identifier = model.name
     variables = _layout(model)
-    describe = _model_description if fmi_version == "2.0" else _fmi3_description()
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         sources = root / "sources"
@@ -87,7 +88,7 @@ def build_fmu(model: ExplicitModel, out_path: Path, checksum: str, qualified_nam
         for header in target.headers:
             shutil.copy(headers / header, sources / header)
         c_code = b"".join((sources / name).read_bytes() for name in (*target.c_files, "model_core.h"))
-        description = describe(model, variables, identifier, checksum, qualified_name, "@GUID@")
+        description = target.describe(model, variables, identifier, checksum, qualified_name, "@GUID@")
         guid = "{" + str(uuid.UUID(hashlib.sha256(description.encode() + c_code).hexdigest()[:32])) + "}"
         (sources / "model.h").write_text(_model_header(model, variables, identifier, guid))
         (sources / "buildDescription.xml").write_text(_build_description(identifier, target))
@@ -105,11 +106,6 @@ def build_fmu(model: ExplicitModel, out_path: Path, checksum: str, qualified_nam
                 archive.writestr(info, path.read_bytes())
         partial.replace(out_path)
     return out_path
-
-
-def _fmi3_description():
-    from orchestrator.export.fmi3 import model_description  # it builds on this module's helpers
-    return model_description
 
 
 def _layout(model: ExplicitModel) -> list[Variable]:
@@ -209,164 +205,8 @@ def _compile(sources: Path, binary: Path, target: FmiTarget) -> None:
     command = ["gcc", "-shared", "-fPIC", "-O2", "-std=c99", "-DFMI2_FUNCTION_PREFIX=", f"-I{sources}",
                *[str(sources / name) for name in target.c_files], "-o", str(binary), "-lm"]
     try:
-        result = subprocess.run(command, capture_output=True, text=True)
+        result = subprocess.run(command, check=False, capture_output=True, text=True)
     except FileNotFoundError:
         raise FmuBuildError("gcc not found: install a C compiler to export FMUs") from None
     if result.returncode != 0:
         raise FmuBuildError(f"compiling {binary.name} failed:\n{result.stderr}")
-
-
-def variable_attributes(v: Variable, derivative_of: int | None) -> tuple[str, list[str]]:
-    """Causality, variability and initial of ``v``; and its unit, start, min, max and derivative.
-
-    ``derivative_of`` is the number (FMI 2 index, FMI 3 value reference) of the state
-    ``v`` is the derivative of.
-    """
-    if v.causality == "parameter":
-        attributes = 'causality="parameter" variability="fixed" initial="exact"'
-    elif v.causality == "input":
-        variability = "continuous" if v.type == "Real" else "discrete"
-        attributes = f'causality="input" variability="{variability}"'
-    else:
-        attributes = f'causality="{v.causality}" variability="continuous" initial="calculated"'
-    details = []
-    if v.type == "Real" and v.unit:
-        details.append(f"unit={quoteattr(v.unit)}")
-        if v.unit in DISPLAY_UNITS:
-            details.append(f'displayUnit="{DISPLAY_UNITS[v.unit][0]}"')
-    if v.causality in ("parameter", "input"):
-        start = v.start or 0.0
-        text = ("true" if start else "false") if v.type == "Boolean" else (
-            str(int(start)) if v.type == "Integer" else repr(float(start)))
-        details.append(f'start="{text}"')
-    if v.type != "Boolean":
-        for bound in ("min", "max"):
-            value = getattr(v, bound)
-            if value is not None:
-                details.append(f'{bound}="{int(value) if v.type == "Integer" else repr(float(value))}"')
-    if derivative_of is not None:
-        details.append(f'derivative="{derivative_of}"')
-    return attributes, details
-
-
-def model_structure(model: ExplicitModel) -> tuple[list[tuple[str, list[str]]], list[tuple[str, list[str]]]]:
-    """Each output and each state derivative with the variables (inputs, states) it depends on.
-
-    A state is held by the output of its name or, if it is no output, by a local variable.
-    """
-    outputs = [(v.name, [*model.output_dependencies[v.name], *model.output_state_dependencies[v.name]])
-               for v in model.outputs]
-    derivatives = [(f"der({s.name})", [*inputs, *states])
-                   for s, (inputs, states) in zip(model.states, model.derivative_dependencies)]
-    return outputs, derivatives
-
-
-def derivative_targets(model: ExplicitModel) -> dict[str, str]:
-    """Derivative variable name -> name of the variable holding its state."""
-    return {f"der({s.name})": s.name for s in model.states}
-
-
-def _scalar_variable(v: Variable, vr: int, derivative_of: int | None) -> str:
-    attributes, details = variable_attributes(v, derivative_of)
-    return (f'    <ScalarVariable name={quoteattr(v.name)} valueReference="{vr}" {attributes}'
-            f' description={quoteattr(v.description)}>\n      <{v.type} {" ".join(details)}/>\n'
-            f'    </ScalarVariable>')
-
-
-def unit_definitions(variables: list[Variable]) -> str:
-    units = sorted({v.unit for v in variables if v.type == "Real" and v.unit})
-    lines = []
-    for unit in units:
-        base_xml = _base_unit(unit)
-        display = ""
-        if unit in DISPLAY_UNITS:
-            name, factor = DISPLAY_UNITS[unit]
-            display = f'<DisplayUnit name="{name}" factor="{factor!r}"/>'
-        lines.append(f"    <Unit name={quoteattr(unit)}>{base_xml}{display}</Unit>")
-    return "\n".join(lines)
-
-
-def _base_unit(name: str) -> str:
-    """``<BaseUnit>`` of a unit in ``UNITS``: its exponents, and factor and offset where not 1 and 0."""
-    unit = UNITS.get(name)
-    if unit is None or (not unit.exponents and unit.is_si()):
-        return ""
-    attributes = [f'{k}="{e}"' for k, e in unit.exponents.items()]
-    attributes += [f'{k}="{v!r}"' for k, v, default in (("factor", unit.factor, 1.0), ("offset", unit.offset, 0.0))
-                   if v != default]
-    return "<BaseUnit " + " ".join(attributes) + "/>"
-
-
-def _model_description(model: ExplicitModel, variables: list[Variable], identifier: str, checksum: str,
-                       qualified_name: str, guid: str) -> str:
-    index = {v.name: i + 1 for i, v in enumerate(variables)}
-    states = derivative_targets(model)
-    body = "\n".join(_scalar_variable(v, vr, index[states[v.name]] if v.name in states else None)
-                     for vr, v in enumerate(variables))
-    output_unknowns, derivative_unknowns = model_structure(model)
-
-    def unknowns(entries):
-        return "".join(f'      <Unknown index="{index[name]}" dependencies="'
-                       + " ".join(str(i) for i in sorted(index[n] for n in depends)) + '"/>\n'
-                       for name, depends in entries)
-
-    outputs = unknowns(output_unknowns).rstrip("\n")
-    derivatives = unknowns(derivative_unknowns)
-    derivatives = f"    <Derivatives>\n{derivatives}    </Derivatives>\n" if derivatives else ""
-    initial = "\n".join(f'      <Unknown index="{index[v.name]}"/>'
-                        for v in variables if v.causality in ("output", "local"))
-    source_files = "\n".join(f'      <File name="{name}"/>' for name in TARGETS["2.0"].c_files)
-    return f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="{qualified_name}" guid="{guid}"
-  description={quoteattr(model.description)}
-  generationTool="{generation_tool()}"
-  variableNamingConvention="structured" numberOfEventIndicators="0">
-  <CoSimulation modelIdentifier="{identifier}" canHandleVariableCommunicationStepSize="true"
-    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true">
-    <SourceFiles>
-{source_files}
-    </SourceFiles>
-  </CoSimulation>
-  <UnitDefinitions>
-{unit_definitions(variables)}
-  </UnitDefinitions>
-{COMMON_ELEMENTS}
-  <VendorAnnotations>
-    <Tool name="driveline">
-      {source_annotation(checksum)}
-    </Tool>
-  </VendorAnnotations>
-  <ModelVariables>
-{body}
-  </ModelVariables>
-  <ModelStructure>
-    <Outputs>
-{outputs}
-    </Outputs>
-{derivatives}    <InitialUnknowns>
-{initial}
-    </InitialUnknowns>
-  </ModelStructure>
-</fmiModelDescription>
-"""
-
-
-def generation_tool() -> str:
-    return f"driveline {orchestrator.__version__} (pymoca {_version('pymoca')}, CasADi {ca.__version__})"
-
-
-#: log categories and default experiment, the same in FMI 2 and 3
-COMMON_ELEMENTS = """  <LogCategories>
-    <Category name="logStatusError" description="Errors: bad inputs, parameters or non-finite results"/>
-  </LogCategories>
-  <DefaultExperiment startTime="0" stepSize="0.01"/>"""
-
-
-def source_annotation(checksum: str) -> str:
-    """The tool annotation that records which Modelica sources the FMU was exported from."""
-    return f'<Source package="modelica/Driveline" sha256="{checksum}"/>'
-
-
-def _version(package: str) -> str:
-    from importlib.metadata import version
-    return version(package)

@@ -247,7 +247,7 @@ def _make_explicit(model, source_class, flat_class, breakpoint_args) -> Explicit
     def describe(symbol_name: str, causality: str, python_type) -> Variable:
         base = symbol_name.split("[")[0]
         flat = flat_class.symbols.get(base)
-        prefixes, comment = metadata.get(base, ([], ""))
+        _, comment = metadata.get(base, ([], ""))
         kind = {bool: "Boolean", int: "Integer"}.get(python_type, "Real")
         unit = getattr(flat.unit, "value", "") if flat is not None else ""
         return Variable(
