@@ -7,8 +7,8 @@ package Units "Non-SI units as factors to SI, for writing defaults in the units 
 that a default reads as in its source: <code>idleSpeed = 800*Units.rpm</code> is 800 rpm
 in rad/s. Dividing by the constant converts the other way: a gain of 0.01 per rpm is
 <code>0.01/Units.rpm</code> per rad/s.</p>
-<p><code>rpm</code> = &pi;/30 rad/s = 2&pi; rad per 60 s, written as the literal
-double nearest to &pi;/30 (<code>math.pi/30</code>): the exporter's Modelica front end
+<p><code>rpm</code> = &pi;/30 rad/s = 2&pi; rad per 60 s, written as a literal, the double
+<code>math.pi/30</code> of Python: the exporter's Modelica front end
 (pymoca 0.12) substitutes package constants only when their value is a literal
 (see docs/export.md). The same factor converts the vehicle file's rpm values
 (<code>orchestrator/vehicles</code>), so the defaults equal them bit for bit.</p>

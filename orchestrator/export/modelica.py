@@ -5,7 +5,9 @@ CasADi. Calls of ``Driveline.Tables.interp1``/``interp2`` are not translated fro
 Modelica bodies: they become CasADi linear interpolants whose grid and values stay
 parameters (so tables remain tunable in the FMU). The residuals are then solved for
 the derivatives and outputs block by block over their block-triangular form; every
-block of this plant is affine in its unknowns.
+block of this plant is affine in its unknowns. Before pymoca flattens, components declared
+with a type alias (``Types.Torque``) are rewritten to the builtin type with the alias's
+modifications, which pymoca 0.12 would otherwise lose with the array dimensions.
 """
 
 from __future__ import annotations
@@ -274,7 +276,9 @@ def _make_explicit(model, source_class, flat_class, breakpoint_args) -> Explicit
         variable.max = None if var.max == float("inf") else numeric(var.max)
         parameters.append(variable)
 
-    # pymoca drops the input prefix of components declared with a type alias: restore it
+    # inputs in declaration order, with the prefixes of the source (pymoca 0.12 loses the input
+    # prefix of a component whose type is an alias it flattens itself; _resolve_type_aliases
+    # expands every alias of the tree first, this keeps any other such input an input)
     input_names = [name for name, (prefixes, _) in metadata.items() if "input" in prefixes]
     declared_inputs = {v.symbol.name(): v for v in model.inputs + model.alg_states}
     model.inputs = [declared_inputs[name] for name in input_names]
