@@ -17,22 +17,22 @@ from fmpy.fmi2 import FMU2Slave
 
 from orchestrator.control import Driver, DriverParameters, ShiftController, ShiftControllerParameters
 from orchestrator.cycles import CycleSource, load_cycle
+from orchestrator.experiment import Experiment, run_experiment
 from orchestrator.fmi.archive import extract
 from orchestrator.fmi.slave import FmuSlave
-from orchestrator.master import Master
-from orchestrator.run import RunConfig, build_car, fmu_paths
+from orchestrator.config import RunConfig
+from orchestrator.run import build_car, fmu_paths
 from orchestrator.schedules import load_schedule
+from orchestrator.schedules.design import schedule_for
 from orchestrator.vehicles import load_vehicle, plant_parameters
 
 
 def time_orchestrator(config: RunConfig, stop: float) -> float:
-    """Seconds of wall time of ``Master.run`` (set-up, loop, teardown) over ``stop`` seconds."""
-    vehicle, cycle, schedule = load_vehicle(config.vehicle), load_cycle(config.cycle), load_schedule(config.schedule)
-    system, _ = build_car(config, vehicle, cycle, schedule)
-    master = Master(system, step_size=config.step_size, progress=False)
-    started = clock.perf_counter()
-    master.run(stop)
-    return clock.perf_counter() - started
+    """Seconds of wall time of the master's run (set-up, loop, teardown) over ``stop`` seconds."""
+    vehicle, cycle = load_vehicle(config.vehicle), load_cycle(config.cycle)
+    system, _ = build_car(config, vehicle, cycle, schedule_for(vehicle, config.schedule))
+    experiment = Experiment(stop_time=stop, step_size=config.step_size, algorithm=config.algorithm, progress=False)
+    return run_experiment(system, experiment).metadata["wall_time_s"]
 
 
 class _RawFmu:

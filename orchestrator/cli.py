@@ -9,10 +9,13 @@ import sys
 import warnings
 from pathlib import Path
 
-from orchestrator.analysis.metrics import format_table, shift_times
+from orchestrator.config import (
+    ALGORITHMS, DESIGN_METHODS, DOWNSHIFT_RULES, WOT_MAX_DURATION_S, DesignOptions, RunConfig,
+)
 from orchestrator.cycles import CYCLE_NAMES, CycleError
-from orchestrator.fmi import FmuArchiveError, FmuError, FmuSlave
+from orchestrator.fmi import FmuArchiveError, FmuError
 from orchestrator.master import SimulationError
+from orchestrator.metrics import format_table, shift_times
 from orchestrator.schedules import ScheduleError
 from orchestrator.system import SystemDescriptionError
 from orchestrator.vehicles import VehicleSpecError
@@ -32,80 +35,38 @@ def _parse_fmu_overrides(items: list[str]) -> dict[str, str]:
     return overrides
 
 
-def _run_system(args: argparse.Namespace):
-    """Run the system file ``args.system`` to ``--stop`` (default: the end of its drive cycle).
+def command_run(args: argparse.Namespace) -> int:
+    from orchestrator.run import run_cycle, run_system_file
 
-    Metrics (fuel density from ``--vehicle``) when it has the car's signals.
-    """
-    import hashlib
-
-    import orchestrator.blocks  # noqa: F401  registers the car's Python blocks
-    from orchestrator.cycles import CycleSource
-    from orchestrator.fmi.mapping import MappedFmu
-    from orchestrator.master import Master
-    from orchestrator.run import RunOutput, metrics_of
-    from orchestrator.system import System
-    from orchestrator.vehicles import load_vehicle
-
-    if args.fmu or args.inputs or args.reference:
+    if args.system and (args.fmu or args.inputs or args.reference):
         raise ValueError("--system runs the system file as written; --fmu, --inputs and --reference do not "
                          "apply (edit the file)")
-    system = System.from_toml(args.system, fmu_factory=FmuSlave)
-    stop = args.stop
-    if stop is None:
-        cycles = [c.cycle.duration_s for c in system.components.values() if isinstance(c, CycleSource)]
-        if not cycles:
-            raise ValueError(f"{args.system}: no drive cycle to take the stop time from; give --stop T (s)")
-        stop = round(max(cycles) / args.step) * args.step
-    checksums = {name: hashlib.sha256(c.path.read_bytes()).hexdigest() for name, c in system.components.items()
-                 if isinstance(c, FmuSlave | MappedFmu)}
-    result = Master(system, step_size=args.step, algorithm=args.algorithm).run(
-        stop, metadata={"system_file": str(args.system), "fmu_sha256": checksums})
-    car = {"vehicle.speed", "cycle.speed", "shift.gear", "engine.fuelMass"} <= set(result.signals.columns)
-    return RunOutput(result, metrics_of(result, load_vehicle(args.vehicle)) if car else None, [])
-
-
-def command_run(args: argparse.Namespace) -> int:
-    from orchestrator.results import plot_drive_cycle
-    from orchestrator.run import RunConfig, run_cycle
-
     config = RunConfig(vehicle=args.vehicle, cycle=args.cycle, schedule=args.schedule, step_size=args.step,
                        algorithm=args.algorithm, fmus=_parse_fmu_overrides(args.fmu), inputs=args.inputs,
                        reference=args.reference)
     out_dir = Path(args.out)
     try:
-        output = _run_system(args) if args.system else run_cycle(config)
+        output = (run_system_file(args.system, args.stop, args.step, args.algorithm, args.vehicle) if args.system
+                  else run_cycle(config))
     except SimulationError as error:
         raise _partial_written(error, out_dir / "result.csv") from None
-    out_dir.mkdir(parents=True, exist_ok=True)
+    written = output.save(out_dir, plots=not args.no_plots)
     result = output.result
-    for name in ("result.csv", "result.parquet", "result.mat"):
-        result.write(out_dir / name)
-    plots = [] if args.no_plots else plot_drive_cycle(result, out_dir)
     plant = "monolithic reference" if config.reference else "co-simulation"
     if args.system:
         print(f"{args.system} to t = {result.signals['time'].iloc[-1]:g} s, macro step {args.step} s")
-        if output.metrics is not None:
-            (out_dir / "metrics.json").write_text(json.dumps(output.metrics.to_dict(), indent=2) + "\n")
-            print(format_table(output.metrics))
-        print(f"results in {out_dir}/ (result.csv, result.parquet, result.mat"
-              f"{', metrics.json' if output.metrics else ''}{', plots' if plots else ''})")
-        return 0
-    if output.metrics is None:
+    elif output.metrics is None:
         print(f"{config.vehicle} car playing {config.inputs} open loop ({plant}), macro step {config.step_size} s")
         times, from_gears, to_gears = shift_times(result.signals["time"].to_numpy(), result.signals["gear"].to_numpy())
         for time, from_gear, to_gear in zip(times, from_gears, to_gears):
             print(f"  {time:8.2f} s  gear {from_gear:.0f} -> {to_gear:.0f}")
-        print(f"wall time {result.metadata['wall_time_s']:.2f} s; results in {out_dir}/ "
-              f"(result.csv, result.parquet, result.mat{', plots' if plots else ''})")
-        return 0
-    metrics = {**output.metrics.to_dict(), "wall_time_s": result.metadata["wall_time_s"]}
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    print(f"{config.vehicle} car on {config.cycle} ({plant}), schedule {config.schedule}, "
-          f"macro step {config.step_size} s")
-    print(format_table(output.metrics))
-    print(f"wall time {metrics['wall_time_s']:.2f} s; results in {out_dir}/ "
-          f"(result.csv, result.parquet, result.mat, metrics.json{', plots' if plots else ''})")
+    else:
+        print(f"{config.vehicle} car on {config.cycle} ({plant}), schedule {config.schedule}, "
+              f"macro step {config.step_size} s")
+    if output.metrics is not None:
+        print(format_table(output.metrics))
+    print(f"wall time {result.metadata['wall_time_s']:.2f} s; results in {out_dir}/ "
+          f"({', '.join(sorted(p.name for p in written))})")
     return 0
 
 
@@ -121,7 +82,6 @@ def command_export(args: argparse.Namespace) -> int:
 
 def command_bench(args: argparse.Namespace) -> int:
     from orchestrator.bench import benchmark
-    from orchestrator.run import RunConfig
 
     figures = benchmark(RunConfig(cycle=args.cycle), repeats=args.repeats)
     if args.json:
@@ -135,8 +95,8 @@ def command_bench(args: argparse.Namespace) -> int:
 
 
 def command_validate(args: argparse.Namespace) -> int:
-    from orchestrator.analysis.compare import (Tolerance, compare_files, format_table as comparison_table,
-                                               plot_comparison, read_signal_map)
+    from orchestrator.analysis.compare import Tolerance, compare_files, plot_comparison, read_signal_map
+    from orchestrator.analysis.compare import format_table as comparison_table
 
     signal_map = read_signal_map(args.signals) if args.signals else None
     tolerance = Tolerance(args.abs_tol, args.rel_tol, args.time_tol)
@@ -158,77 +118,31 @@ def command_chart(args: argparse.Namespace) -> int:
     return 0
 
 
-def _designed(vehicle, method: str, pedal_step: float = 10.0, buffer: float = 0.4, downshift: str = "robust",
-              three_parameter: bool = False, engine_fmu: str | None = None):
-    """A schedule design for ``vehicle`` (maps from the spec, or probed from ``engine_fmu``)."""
-    import numpy as np
-
-    from orchestrator.schedules.acceleration import design_dynamic
-    from orchestrator.schedules.economy import design_economy, design_economy_3p
-    from orchestrator.schedules.engine_maps import engine_maps_from_spec, probe_engine_fmu
-    from orchestrator.schedules.locked_driveline import LockedDriveline
-
-    if not 0 < pedal_step <= 100:
-        raise ValueError(f"--pedal-step must lie in (0, 100] %, got {pedal_step:g}")
-    pedal = np.unique(np.append(np.arange(0.0, 100.0, pedal_step), 100.0)) / 100.0
-    engine = None
-    if engine_fmu:
-        spec_maps = engine_maps_from_spec(vehicle)
-        speed = np.linspace(spec_maps.idle_speed, spec_maps.top_speed, 16)
-        engine = probe_engine_fmu(engine_fmu, {}, spec_maps.torque_pedal, speed,
-                                  spec_maps.idle_speed, spec_maps.top_speed)
-    driveline = LockedDriveline.from_spec(vehicle, engine)
-    options = {"pedal": pedal, "buffer_zone": buffer, "downshift": downshift}
-    if method == "dynamic":
-        if three_parameter:
-            raise ValueError("--three-parameter applies to --method economy only")
-        return design_dynamic(driveline, **options)
-    return (design_economy_3p if three_parameter else design_economy)(driveline, **options)
-
-
 def command_design(args: argparse.Namespace) -> int:
     from orchestrator.schedules import write_schedule
+    from orchestrator.schedules.design import design_schedule, upshift_table
     from orchestrator.schedules.plots import plot_schedule
     from orchestrator.schedules.three_parameter import write_three_parameter_schedule
     from orchestrator.vehicles import load_vehicle
 
-    design = _designed(load_vehicle(args.vehicle), args.method, args.pedal_step, args.buffer, args.downshift,
-                       args.three_parameter, args.engine_fmu)
+    options = DesignOptions(args.method, args.pedal_step, args.buffer, args.downshift, args.three_parameter,
+                            args.engine_fmu)
+    design = design_schedule(load_vehicle(args.vehicle), options)
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     (write_three_parameter_schedule if args.three_parameter else write_schedule)(design.schedule, out)
     plot = plot_schedule(design.schedule, out.with_suffix(".png"))
-    schedule = design.schedule
-    upshift = schedule.upshift if not args.three_parameter else schedule.upshift[:, 0]
-    cases = design.cases if not args.three_parameter else design.cases[:, 0]
-    print(f"{args.method} schedule for {args.vehicle}: upshift speeds (km/h) per pedal (%)"
-          + (f" at {schedule.acceleration[0]:g} m/s2" if args.three_parameter else ""))
-    print("pair  " + " ".join(f"{p * 100:6.0f}" for p in schedule.pedal))
-    for i, line in enumerate(upshift):
-        marks = "".join({"crossing": "x"}.get(c, "l" if c.startswith("higher") else "t") for c in cases[i])
-        print(f"{i + 1}->{i + 2}  " + " ".join(f"{v * 3.6:6.1f}" for v in line) + f"   [{marks}]")
-    print("x: curves cross, l: higher gear's lowest speed, t: lower gear's top speed")
+    print(f"{args.method} schedule for {args.vehicle}: {upshift_table(design)}")
     print(f"wrote {out} and {plot}")
     return 0
 
 
-def _schedule_for(vehicle, name: str):
-    """A built-in or file schedule, or ``dynamic``/``economy``/``economy_3p`` designed for ``vehicle``."""
-    from orchestrator.schedules.three_parameter import load_any_schedule
-
-    designed = {"dynamic": ("dynamic", False), "economy": ("economy", False), "economy_3p": ("economy", True)}
-    if name in designed and not Path(name).is_file():
-        method, three_parameter = designed[name]
-        return _designed(vehicle, method, three_parameter=three_parameter).schedule
-    return load_any_schedule(name)
-
-
 def command_wot(args: argparse.Namespace) -> int:
     from orchestrator.analysis.wot import wot_test
+    from orchestrator.schedules.design import schedule_for
     from orchestrator.vehicles import load_vehicle
 
     vehicle = load_vehicle(args.vehicle)
-    result = wot_test(vehicle, _schedule_for(vehicle, args.schedule), duration_s=args.duration)
+    result = wot_test(vehicle, schedule_for(vehicle, args.schedule), duration_s=args.duration)
     print(f"wide-open throttle from standstill, {args.vehicle} car, schedule {args.schedule}")
     for kmh, time, distance in ((97, result.time_0_97_s, result.distance_0_97_m),
                                 (100, result.time_0_100_s, result.distance_0_100_m)):
@@ -299,12 +213,14 @@ def parser() -> argparse.ArgumentParser:
     commands = main.add_subparsers(dest="command", required=True)
 
     run = commands.add_parser("run", help="drive a cycle with the car in co-simulation")
-    run.add_argument("--cycle", default="ECE-15", help=f"cycle name ({', '.join(CYCLE_NAMES)}) or CSV file "
+    run.add_argument("--cycle", default=RunConfig.cycle, help=f"cycle name ({', '.join(CYCLE_NAMES)}) or CSV file "
                      "with columns time_s,speed_kmh")
-    run.add_argument("--vehicle", default="paper", help="vehicle name or TOML file")
-    run.add_argument("--schedule", default="default", help="shift schedule name or TOML file")
-    run.add_argument("--step", type=float, default=0.01, help="macro step (s)")
-    run.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    run.add_argument("--vehicle", default=RunConfig.vehicle, help="vehicle name or TOML file")
+    run.add_argument("--schedule", default=RunConfig.schedule, help="shift schedule: default (the vehicle's own), "
+                     "a built-in name, a TOML file, or dynamic/economy/economy_3p (designed now)")
+    run.add_argument("--step", type=float, default=RunConfig.step_size, help="macro step (s)")
+    run.add_argument("--algorithm", choices=ALGORITHMS, default=RunConfig.algorithm,
+                     help="co-simulation algorithm (docs/orchestrator.md)")
     run.add_argument("--fmu", action="append", default=[], metavar="COMPONENT=PATH",
                      help="replace a plant FMU (engine, converter, vehicle)")
     run.add_argument("--out", default="out", help="folder for results and plots")
@@ -326,8 +242,8 @@ def parser() -> argparse.ArgumentParser:
     export.set_defaults(handler=command_export)
 
     bench = commands.add_parser("bench", help="time the orchestrator against a hand-written fmpy loop")
-    bench.add_argument("--cycle", default="ECE-15")
-    bench.add_argument("--repeats", type=int, default=3)
+    bench.add_argument("--cycle", default=RunConfig.cycle, help="cycle to drive")
+    bench.add_argument("--repeats", type=int, default=3, help="runs of each loop; the best counts")
     bench.add_argument("--json", action="store_true", help="print the figures as JSON")
     bench.set_defaults(handler=command_bench)
 
@@ -350,15 +266,15 @@ def parser() -> argparse.ArgumentParser:
     validate.set_defaults(handler=command_validate)
 
     chart = commands.add_parser("chart", help="print the shift controller's state machine (Mermaid)")
-    chart.add_argument("--schedule", default="default")
+    chart.add_argument("--schedule", default=RunConfig.schedule, help="shift schedule name or TOML file")
     chart.set_defaults(handler=command_chart)
 
     design = commands.add_parser("design", help="design a shift schedule (paper III.A dynamic, III.B economy)")
-    design.add_argument("--method", choices=("dynamic", "economy"), required=True)
-    design.add_argument("--vehicle", default="paper", help="vehicle name or TOML file")
-    design.add_argument("--pedal-step", type=float, default=10.0, help="pedal grid step (%%)")
-    design.add_argument("--buffer", type=float, default=0.4, help="buffer zone A of eq. (17), paper 0.40-0.45")
-    design.add_argument("--downshift", choices=("robust", "per-pedal"), default="robust",
+    design.add_argument("--method", choices=DESIGN_METHODS, required=True)
+    design.add_argument("--vehicle", default=RunConfig.vehicle, help="vehicle name or TOML file")
+    design.add_argument("--pedal-step", type=float, default=DesignOptions.pedal_step_pct, help="pedal grid step (%%)")
+    design.add_argument("--buffer", type=float, default=DesignOptions.buffer_zone, help="buffer zone A of eq. (17), paper 0.40-0.45")
+    design.add_argument("--downshift", choices=DOWNSHIFT_RULES, default=DesignOptions.downshift,
                         help="downshift rule: (1-A) x lowest upshift of the pair, or (1-A) x upshift per pedal")
     design.add_argument("--three-parameter", action="store_true",
                         help="economy: write the schedule over pedal x acceleration")
@@ -367,10 +283,11 @@ def parser() -> argparse.ArgumentParser:
     design.set_defaults(handler=command_design)
 
     wot = commands.add_parser("wot", help="wide-open-throttle test (SAE J1491): 0-97 and 0-100 km/h")
-    wot.add_argument("--vehicle", default="paper", help="vehicle name or TOML file")
-    wot.add_argument("--schedule", default="default",
+    wot.add_argument("--vehicle", default=RunConfig.vehicle, help="vehicle name or TOML file")
+    wot.add_argument("--schedule", default=RunConfig.schedule,
                      help="built-in name, schedule file, or dynamic/economy/economy_3p (designed now)")
-    wot.add_argument("--duration", type=float, default=45.0, help="test length (s)")
+    wot.add_argument("--duration", type=float, default=WOT_MAX_DURATION_S,
+                     help="longest test (s); it ends at 100 km/h")
     wot.set_defaults(handler=command_wot)
 
     reproduce = commands.add_parser("reproduce", help="reproduce Table I and the figures; write docs/results.md")
@@ -400,7 +317,7 @@ def parser() -> argparse.ArgumentParser:
     ssp_commands = ssp.add_subparsers(dest="ssp_command", required=True)
     ssp_export = ssp_commands.add_parser("export", help="the car's plant (engine, converter, vehicle FMUs, their "
                                          "parameters and connections) as an .ssp, open where the Python blocks connect")
-    ssp_export.add_argument("--vehicle", default="paper", help="vehicle name or TOML file (the parameter values)")
+    ssp_export.add_argument("--vehicle", default=RunConfig.vehicle, help="vehicle name or TOML file (the parameter values)")
     ssp_export.add_argument("--out", required=True, metavar="FILE.ssp", help="the SSP file to write")
     ssp_export.set_defaults(handler=command_ssp_export)
     return main

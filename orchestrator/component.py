@@ -47,6 +47,9 @@ class Component(ABC):
     feedthrough: dict[str, tuple[str, ...]] = {}
     #: seconds between steps of this block; ``None`` steps with every macro step
     sample_time: float | None = None
+    #: whether its signals are named ``component.port`` in results; ``False`` for a block whose
+    #: ports carry names of their own (a monolithic plant's ``engine.speed``, the FMU of a standalone run)
+    prefixed: bool = True
 
     def initialize(self, start_time: float) -> None:
         """Prepare for a run starting at ``start_time`` (s)."""
@@ -65,6 +68,10 @@ class Component(ABC):
 
     def terminate(self) -> None:
         """Release resources; safe to call more than once."""
+
+    def identity(self) -> dict[str, str] | None:
+        """What says which implementation ran (an FMU's file, checksum, GUID); ``None`` for Python blocks."""
+        return None
 
     def input_names(self) -> list[str]:
         return [port.name for port in self.inputs]

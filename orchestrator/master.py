@@ -14,16 +14,39 @@ import math
 import sys
 import time as clock
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from orchestrator.component import Component
+from orchestrator.config import ALGORITHMS
 from orchestrator.results import Result, package_versions
 from orchestrator.system import Signal, System, SystemDescriptionError, strongly_connected
 
-ALGORITHMS = ("gauss-seidel", "jacobi")
+DIRECTIONS = {"rising": ">=", "falling": "<="}
+
+
+@dataclass(frozen=True)
+class StopCondition:
+    """Ends a run once ``signal`` has reached ``threshold``, like a terminal event of ``solve_ivp``.
+
+    ``direction`` ``"rising"``: the value is at or above ``threshold``; ``"falling"``: at or
+    below. Checked after every macro step; the step at which it holds is the last one recorded.
+    """
+
+    signal: str
+    threshold: float
+    direction: str = "rising"
+
+    def __post_init__(self) -> None:
+        if self.direction not in DIRECTIONS:
+            raise ValueError(f"stop condition on {self.signal}: direction must be one of {', '.join(DIRECTIONS)}, "
+                             f"not {self.direction!r}")
+
+    def __str__(self) -> str:
+        return f"{self.signal} {DIRECTIONS[self.direction]} {self.threshold:g}"
 
 
 class SimulationError(RuntimeError):
@@ -79,7 +102,8 @@ class Master:
 
     ``algorithm`` is ``"gauss-seidel"`` (default) or ``"jacobi"``. ``record`` names the signals to keep (outputs, or inputs, which record what drives
     them); by default all outputs. Every ``record_every``-th macro step is kept, and the
-    last one always. ``progress`` shows a bar on stderr; ``None`` shows it only when
+    last one always. ``stop_when`` ends the run at the first macro step after which any of its
+    conditions holds. ``progress`` shows a bar on stderr; ``None`` shows it only when
     stderr is a terminal and the run takes more than a second.
     """
 
@@ -91,6 +115,7 @@ class Master:
         algorithm: str = "gauss-seidel",
         record: Sequence[str] | None = None,
         record_every: int = 1,
+        stop_when: Sequence[StopCondition] = (),
         progress: bool | None = None,
     ):
         if not step_size > 0:
@@ -122,6 +147,11 @@ class Master:
         self.recorded = list(dict.fromkeys(names))
         self._units = {name: system.port(name).unit for name in self.recorded}
         self._record_index = np.array([self._slot(Signal.parse(n), drivers) for n in self.recorded], dtype=np.intp)
+        self.stop_when = tuple(stop_when)
+        for condition in self.stop_when:
+            system.port(condition.signal)  # names the signal if it does not exist
+        self._stops = [(self._slot(Signal.parse(c.signal), drivers), 1.0 if c.direction == "rising" else -1.0,
+                        c.threshold if c.direction == "rising" else -c.threshold) for c in self.stop_when]
 
     def run(self, stop_time: float, start_time: float = 0.0, metadata: Mapping[str, Any] | None = None) -> Result:
         """Simulate from ``start_time`` to ``stop_time`` (s); ``metadata`` is added to the result's.
@@ -140,15 +170,16 @@ class Master:
                 "step_size": h,
                 "algorithm": self.algorithm,
                 "record_every": self.record_every,
+                "stop_when": [str(c) for c in self.stop_when],
                 "order": [c.name for c in self.order],
                 "system": self.system.describe(),
             },
             "versions": package_versions(),
             **(metadata or {}),
         }
-        rows = len(range(0, n_steps + 1, self.record_every)) + (n_steps % self.record_every != 0)
-        recording = np.empty((rows, len(self.recorded)))
-        recorded_steps = np.empty(rows, dtype=np.int64)
+        capacity = len(range(0, n_steps + 1, self.record_every)) + (n_steps % self.record_every != 0)
+        recording = np.empty((capacity, len(self.recorded)))
+        recorded_steps = np.empty(capacity, dtype=np.int64)
 
         def result(row: int, complete: bool) -> Result:
             frame = pd.DataFrame(recording[:row], columns=self.recorded)
@@ -159,7 +190,7 @@ class Master:
         try:
             values = self._initialize(start_time)
             recording[0], recorded_steps[0] = values[self._record_index], 0
-            self._loop(values, n_steps, start_time, recording, recorded_steps)
+            rows = self._loop(values, n_steps, start_time, recording, recorded_steps)
         except _Failure as failure:
             error = SimulationError(
                 f"component {failure.component.name!r} failed {failure.doing} t = {failure.time:g} s: {failure.__cause__}",
@@ -201,11 +232,11 @@ class Master:
 
     def _loop(
         self, values: np.ndarray, n_steps: int, t0: float, recording: np.ndarray, recorded_steps: np.ndarray
-    ) -> None:
-        """The macro steps, recording into the pre-allocated rows after the first."""
+    ) -> int:
+        """The macro steps, recording into the pre-allocated rows after the first; returns the rows used."""
         h = self.step_size
         jacobi = self.algorithm == "jacobi"
-        record_index, record_every = self._record_index, self.record_every
+        record_index, record_every, stops = self._record_index, self.record_every, self._stops
         bar = _ProgressBar(n_steps, t0, h) if self.progress else None
         next_check = 1 if bar else -1
         row, t, component = 1, t0, self.order[0]
@@ -230,9 +261,12 @@ class Master:
                     if bad is not None:
                         component = self.system.components[bad.component]
                         raise FloatingPointError(f"{bad} = {values[self._slots[bad]]} is not finite")
-                if (n + 1) % record_every == 0 or n + 1 == n_steps:
+                stop = any(sign * values[slot] >= level for slot, sign, level in stops) if stops else False
+                if (n + 1) % record_every == 0 or n + 1 == n_steps or stop:
                     recording[row], recorded_steps[row] = values[record_index], n + 1
                     row += 1
+                if stop:
+                    break
                 if n == next_check:
                     next_check = bar.update(n)
         except Exception as exc:
@@ -241,6 +275,7 @@ class Master:
             raise _Failure(component, "in the step from", t, row) from exc
         if bar:
             bar.close(finished=True)
+        return row
 
     def _non_finite_signal(self, values: np.ndarray) -> Signal | None:
         """The first signal that is NaN or infinite; ``None`` if only the sum overflowed."""

@@ -1,19 +1,16 @@
-"""The result of a run, its files (CSV, Parquet, MAT) and its plots.
+"""The result of a run and its files (CSV, Parquet, MAT).
 
-Signals stay in SI units in every file; only plots convert (km/h, rpm, %) and say so.
-Every writer writes a temporary file beside the target and renames it, so a failed
-write leaves nothing half-written behind.
+Signals stay in SI units in every file (plots, in ``orchestrator.plots``, convert and say so).
+Every writer goes through ``orchestrator.atomic.atomic_write``, so a failed write leaves
+nothing half-written behind.
 """
 
 from __future__ import annotations
 
 import csv
 import json
-import os
 import sys
-import tempfile
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import metadata as importlib_metadata
 from pathlib import Path
@@ -23,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 import orchestrator
+from orchestrator.atomic import atomic_write
 
 _PARQUET_KEY = b"driveline"
 _MAT_NAME = "result"
@@ -187,30 +185,6 @@ def _sidecar_path(path: Path) -> Path:
     return path.with_name(f"{path.stem}.meta.json")
 
 
-@contextmanager
-def atomic_write(path: Path) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(handle)
-    tmp = Path(name)
-    try:
-        yield tmp
-        os.chmod(tmp, _PERMISSIONS)  # mkstemp makes the file private; results are ordinary files
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-def _default_permissions() -> int:
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
-
-
-_PERMISSIONS = _default_permissions()
-
-
 def _json(value: Any) -> str:
     return json.dumps(value, indent=2, default=_json_default)
 
@@ -223,81 +197,3 @@ def _json_default(value: Any) -> Any:
     if isinstance(value, Path):
         return str(value)
     raise TypeError(f"metadata value {value!r} of type {type(value).__name__} cannot be stored as JSON")
-
-
-# --- plots -------------------------------------------------------------------
-
-_RPM_PER_RAD_S = 60.0 / (2.0 * np.pi)
-
-
-@dataclass(frozen=True)
-class _Curve:
-    signal: str
-    label: str
-    scale: float = 1.0
-    right: bool = False  # on a second y axis
-    step: bool = False
-
-
-@dataclass(frozen=True)
-class _Panel:
-    file: str
-    title: str
-    left: str
-    curves: tuple[_Curve, ...]
-    right: str = ""
-
-
-_PANELS = (
-    _Panel("speed.png", "Vehicle speed", "speed (km/h)", (
-        _Curve("cycle.speed", "reference", 3.6),
-        _Curve("vehicle.speed", "vehicle", 3.6),
-    )),
-    _Panel("gear.png", "Gear", "gear", (_Curve("shift.gear", "gear", step=True),)),
-    _Panel("engine_speed.png", "Engine speed", "engine speed (rpm)", (
-        _Curve("engine.speed", "engine", _RPM_PER_RAD_S),
-    )),
-    _Panel("pedal_brake.png", "Pedal and brake", "pedal (%)", (
-        _Curve("driver.pedal", "pedal", 100.0),
-        _Curve("driver.brakeForce", "brake force", 1e-3, right=True),
-    ), right="brake force (kN)"),
-    _Panel("fuel.png", "Fuel", "fuel mass flow (g/s)", (
-        _Curve("engine.fuelMassFlow", "mass flow", 1e3),
-        _Curve("engine.fuelMass", "fuel used", 1e3, right=True),
-    ), right="fuel used (g)"),
-)
-
-
-def plot_drive_cycle(result: Result, out_dir: str | Path) -> list[Path]:
-    """Write one PNG per drive-cycle panel whose signals are in ``result``; return their paths."""
-    out_dir = Path(out_dir)
-    return [_plot_panel(result.signals, panel, out_dir / panel.file) for panel in _PANELS if _has_any(result, panel)]
-
-
-def _has_any(result: Result, panel: _Panel) -> bool:
-    return any(curve.signal in result.signals for curve in panel.curves)
-
-
-def _plot_panel(signals: pd.DataFrame, panel: _Panel, path: Path) -> Path:
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(8, 3.5), layout="constrained")
-    left = figure.add_subplot()
-    right = left.twinx() if any(c.right and c.signal in signals for c in panel.curves) else None
-    time = signals["time"].to_numpy()
-    lines = []
-    for number, curve in enumerate(c for c in panel.curves if c.signal in signals):
-        axes = right if curve.right else left
-        values = signals[curve.signal].to_numpy() * curve.scale
-        draw = axes.step if curve.step else axes.plot
-        kwargs = {"where": "post"} if curve.step else {}
-        lines += draw(time, values, color=f"C{number}", label=curve.label, **kwargs)
-    left.set(title=panel.title, xlabel="time (s)", ylabel=panel.left)
-    left.grid(True, alpha=0.3)
-    if right is not None:
-        right.set_ylabel(panel.right)
-    if len(lines) > 1:
-        left.legend(handles=lines, loc="best")
-    with atomic_write(path) as tmp:
-        figure.savefig(tmp, format="png", dpi=120)
-    return path

@@ -6,27 +6,36 @@ The only place that wires the car's parts together. A run is fully described by 
 Two ways to drive: closed loop, a driver following a drive cycle (``cycle``), or open loop,
 throttle and brake traces played in (``inputs``, a manoeuvre file as in Simulink's
 ``sldemo_autotrans``). Two plants: the FMUs in co-simulation, or with ``reference`` the
-monolithic reference ODE built from the same Modelica sources (orchestrator.analysis.reference).
+monolithic reference ODE built from the same Modelica sources (orchestrator.reference_plant).
+Every run goes through ``orchestrator.experiment.run_experiment``.
+Every run goes through ``orchestrator.experiment.run_experiment``.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-import time as clock
-from dataclasses import dataclass, field
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
-from orchestrator.analysis.metrics import Metrics, compute_metrics
+import orchestrator.blocks  # noqa: F401  registers the car's Python blocks for system files
+from orchestrator.atomic import write_text
+from orchestrator.autotrans_log import chart_period, log_view
+from orchestrator.component import Component
 from orchestrator.control import Driver, DriverParameters, ShiftController, ShiftControllerParameters
 from orchestrator.cycles import CycleSource, DriveCycle, load_cycle
 from orchestrator.cycles.manoeuvre import Manoeuvre, ManoeuvreSource, load_manoeuvre
-from orchestrator.export import FMU_DIR
+from orchestrator.experiment import Experiment, run_experiment
+from orchestrator.config import RunConfig
 from orchestrator.fmi import FmuSlave
-from orchestrator.master import Master
+from orchestrator.master import StopCondition
+from orchestrator.metrics import Metrics, compute_metrics
+from orchestrator.plots import plot_drive_cycle
 from orchestrator.results import Result
 from orchestrator.schedules import ShiftSchedule
-from orchestrator.schedules.three_parameter import ThreeParameterSchedule, load_any_schedule
+from orchestrator.schedules.design import schedule_for
+from orchestrator.schedules.three_parameter import ThreeParameterSchedule
 from orchestrator.system import System
 from orchestrator.vehicles import VehicleSpec, VehicleSpecError, load_vehicle, plant_parameters
 
@@ -70,34 +79,39 @@ CONNECTIONS = CLOSED_LOOP_CONNECTIONS + PLANT_CONNECTIONS
 FIXED_INPUTS = {"vehicle.roadSlope": 0.0}
 
 
-@dataclass(frozen=True)
-class RunConfig:
-    """Everything a drive-cycle run depends on."""
-
-    vehicle: str = "paper"
-    cycle: str = "ECE-15"
-    schedule: str = "default"
-    step_size: float = 0.01  # s, macro step
-    algorithm: str = "gauss-seidel"
-    fmu_dir: str = str(FMU_DIR)
-    #: component name -> FMU path replacing ours
-    fmus: dict[str, str] = field(default_factory=dict)
-    driver: dict[str, float] = field(default_factory=dict)  # DriverParameters overrides
-    shift: dict[str, float] = field(default_factory=dict)  # ShiftControllerParameters overrides
-    #: manoeuvre file (time_s,throttle_pct,brake) or shipped name: open loop, no cycle or driver
-    inputs: str | None = None
-    #: the monolithic reference plant (solve_ivp) instead of the FMUs
-    reference: bool = False
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+RESULT_FORMATS = ("csv", "parquet", "mat")
+#: the signals a result needs for its drive-cycle metrics
+METRIC_SIGNALS = ("time", "vehicle.speed", "cycle.speed", "shift.gear", "engine.fuelMass")
 
 
 @dataclass
 class RunOutput:
+    """A run's result, the shift controller's events, and the fuel density (kg/l) its metrics use."""
+
     result: Result
-    metrics: Metrics | None  # None for an open-loop run: there is no reference speed
     shift_events: list
+    fuel_density_kg_per_l: float
+
+    @cached_property
+    def metrics(self) -> Metrics | None:
+        """Tracking, fuel and shift metrics against the drive cycle; ``None`` without one (open loop)."""
+        s = self.result.signals
+        if not set(METRIC_SIGNALS) <= set(s.columns):
+            return None
+        return compute_metrics(
+            s["time"].to_numpy(), s["vehicle.speed"].to_numpy(), s["cycle.speed"].to_numpy(),
+            s["shift.gear"].to_numpy(), fuel_kg=float(s["engine.fuelMass"].iloc[-1]),
+            fuel_density_kg_per_l=self.fuel_density_kg_per_l,
+        )
+
+    def save(self, folder: str | Path, plots: bool = True) -> list[Path]:
+        """Write the result (CSV, Parquet, MAT), ``metrics.json`` when there are metrics, and the plots."""
+        folder = Path(folder)
+        written = [self.result.write(folder / f"result.{suffix}") for suffix in RESULT_FORMATS]
+        if self.metrics is not None:
+            figures = {**self.metrics.to_dict(), "wall_time_s": self.result.metadata["wall_time_s"]}
+            written.append(write_text(folder / "metrics.json", json.dumps(figures, indent=2) + "\n"))
+        return written + (plot_drive_cycle(self.result, folder) if plots else [])
 
 
 def fmu_paths(config: RunConfig) -> dict[str, Path]:
@@ -142,15 +156,6 @@ def shift_controller(config: RunConfig, vehicle: VehicleSpec, schedule: Schedule
     return ShiftController(schedule, parameters, sample_time=sample_time)
 
 
-def schedule_of(config: RunConfig, vehicle: VehicleSpec) -> Schedule:
-    """``config.schedule`` (plain or three-parameter); ``default`` means the vehicle's own
-    (``[shift_controller] schedule``) if it names one."""
-    own = vehicle.data.get("shift_controller", {}).get("schedule")
-    if config.schedule == "default" and own:
-        return load_any_schedule(vehicle.path.parent / own)
-    return load_any_schedule(config.schedule)
-
-
 def _assemble(config: RunConfig, vehicle: VehicleSpec, controllers: list, connections: tuple[str, ...]) -> System:
     """Controllers plus the plant (FMUs, or the reference ODE), wired."""
     parameters = plant_parameters(vehicle)
@@ -158,7 +163,7 @@ def _assemble(config: RunConfig, vehicle: VehicleSpec, controllers: list, connec
     for component in controllers:
         system.add(component)
     if config.reference:
-        from orchestrator.analysis.reference import ReferencePlant
+        from orchestrator.reference_plant import ReferencePlant
 
         plant = ReferencePlant.from_modelica({name: Path(PLANT_FMUS[name]).stem for name in PLANT_ORDER},
                                              PLANT_CONNECTIONS, parameters)
@@ -180,59 +185,54 @@ def _assemble(config: RunConfig, vehicle: VehicleSpec, controllers: list, connec
 def run_cycle(config: RunConfig) -> RunOutput:
     """Drive the configured cycle (or, with ``config.inputs``, play the manoeuvre open loop).
 
-    Returns the result, its metrics (closed loop only) and the shift events. An open-loop run
-    is logged as Simulink logs ``sldemo_autotrans``: see ``orchestrator.analysis.autotrans_log``.
+    An open-loop run is logged as Simulink logs ``sldemo_autotrans``: see ``orchestrator.autotrans_log``.
     """
     vehicle = load_vehicle(config.vehicle)
-    schedule = schedule_of(config, vehicle)
+    schedule = schedule_for(vehicle, config.schedule)
     if config.inputs is not None:
         return _run_open_loop(config, vehicle, schedule)
-    cycle = load_cycle(config.cycle)
-    system, shift = build_car(config, vehicle, cycle, schedule)
-    stop = round(cycle.duration_s / config.step_size) * config.step_size
-    result = _simulate(config, system, stop)
-    return RunOutput(result, metrics_of(result, vehicle), list(shift.events))
+    return drive(vehicle, load_cycle(config.cycle), schedule, config)
+
+
+def drive(vehicle: VehicleSpec, cycle: DriveCycle, schedule: Schedule, config: RunConfig | None = None,
+          driver: Component | None = None, duration_s: float | None = None,
+          stop_when: Sequence[StopCondition] = ()) -> RunOutput:
+    """Drive ``cycle`` (for ``duration_s``, default its duration) with ``schedule`` in closed loop.
+
+    ``driver`` replaces the PID driver (the WOT test floors the pedal); ``stop_when`` ends the
+    run early. ``config`` gives the step, algorithm, FMUs and controller settings.
+    """
+    config = config or RunConfig(vehicle=vehicle.name, cycle=cycle.name)
+    system, shift = build_car(config, vehicle, cycle, schedule, driver)
+    experiment = Experiment(stop_time=cycle.duration_s if duration_s is None else duration_s,
+                            step_size=config.step_size, algorithm=config.algorithm, stop_when=stop_when)
+    result = run_experiment(system, experiment, {"run": config.to_dict(), "schedule": schedule.name})
+    return RunOutput(result, list(shift.events), vehicle.fuel_density_kg_per_l)
 
 
 def _run_open_loop(config: RunConfig, vehicle: VehicleSpec, schedule: Schedule) -> RunOutput:
-    from orchestrator.analysis.autotrans_log import chart_period, log_view
-
     manoeuvre = load_manoeuvre(config.inputs)
     system, shift = build_open_loop_car(config, vehicle, manoeuvre, schedule)
     period = chart_period(shift, config.step_size)
     # one macro step past the end, so that the last chart instant is logged after the chart ran
-    stop = (round(manoeuvre.duration_s / period) * period + config.step_size)
-    result = _simulate(config, system, stop)
-    return RunOutput(log_view(result, period, config.step_size), None, list(shift.events))
+    experiment = Experiment(stop_time=round(manoeuvre.duration_s / period) * period + config.step_size,
+                            step_size=config.step_size, algorithm=config.algorithm)
+    result = run_experiment(system, experiment, {"run": config.to_dict(), "schedule": schedule.name})
+    return RunOutput(log_view(result, period, config.step_size), list(shift.events), vehicle.fuel_density_kg_per_l)
 
 
-def _simulate(config: RunConfig, system: System, stop: float) -> Result:
-    """Run the master to ``stop`` (s); the result carries the config, the FMUs' identities and wall time."""
-    master = Master(system, step_size=config.step_size, algorithm=config.algorithm)
-    plant = system.components.get("plant")
-    fmus = {} if config.reference else {name: _identity(system.components[name]) for name in PLANT_FMUS}
-    started = clock.perf_counter()
-    result = master.run(stop, metadata={"run": config.to_dict(), "fmus": fmus})
-    result.metadata["wall_time_s"] = clock.perf_counter() - started
-    return plant.unprefixed(result) if plant is not None else result
+def run_system_file(path: str | Path, stop_time: float | None = None, step_size: float = RunConfig.step_size,
+                    algorithm: str = RunConfig.algorithm, vehicle: str = RunConfig.vehicle) -> RunOutput:
+    """Run the system file ``path`` to ``stop_time`` (s; default: the end of its drive cycle).
 
-
-def metrics_of(result: Result, vehicle: VehicleSpec) -> Metrics:
-    s = result.signals
-    return compute_metrics(
-        s["time"].to_numpy(), s["vehicle.speed"].to_numpy(), s["cycle.speed"].to_numpy(),
-        s["shift.gear"].to_numpy(), fuel_kg=float(s["engine.fuelMass"].iloc[-1]),
-        fuel_density_kg_per_l=vehicle.fuel_density_kg_per_l,
-    )
-
-
-def _identity(fmu: FmuSlave) -> dict[str, str]:
-    """What says which FMU ran: file, checksum, FMI version, GUID, generating tool."""
-    description = fmu.description
-    return {
-        "path": str(fmu.path),
-        "sha256": hashlib.sha256(fmu.path.read_bytes()).hexdigest(),
-        "fmi_version": description.fmiVersion,
-        "guid": description.guid,
-        "generation_tool": description.generationTool or "",
-    }
+    Its metrics (fuel density from ``vehicle``) exist when it has the car's signals.
+    """
+    system = System.from_toml(path, fmu_factory=FmuSlave)
+    if stop_time is None:
+        cycles = [c.cycle.duration_s for c in system.components.values() if isinstance(c, CycleSource)]
+        if not cycles:
+            raise ValueError(f"{path}: no drive cycle to take the stop time from; give a stop time (s)")
+        stop_time = max(cycles)
+    experiment = Experiment(stop_time=stop_time, step_size=step_size, algorithm=algorithm)
+    result = run_experiment(system, experiment, {"system_file": str(path)})
+    return RunOutput(result, [], load_vehicle(vehicle).fuel_density_kg_per_l)

@@ -15,8 +15,8 @@ import numpy as np
 import pandas as pd
 
 from orchestrator.component import Port, PythonBlock
+from orchestrator.experiment import Experiment, run_experiment
 from orchestrator.fmi import FmuSlave
-from orchestrator.master import Master, SimulationError
 from orchestrator.names import did_you_mean
 from orchestrator.results import Result
 from orchestrator.ssp import SspSystem, read_ssp
@@ -98,7 +98,7 @@ def simulate(path: str | Path, inputs: str | Path | None = None, stop_time: floa
     return _run(path, *_fmu_system(path, inputs), inputs, stop_time, step_size)
 
 
-def _run(path: Path, system: System, start: float, stop: float | None, step: float | None, prefix: str,
+def _run(path: Path, system: System, start: float, stop: float | None, step: float | None,
          inputs: str | Path | None, stop_time: float | None, step_size: float | None) -> Result:
     table = system.components.get(INPUTS)
     stop = stop_time if stop_time is not None else stop or (table.time[-1] if table else DEFAULT_STOP)
@@ -109,23 +109,13 @@ def _run(path: Path, system: System, start: float, stop: float | None, step: flo
             if Signal(name, port) not in driven and Signal(name, port) not in system.fixed:
                 system.fix(f"{name}.{port}")  # held at its start value
     record = [f"{n}.{p}" for n, c in system.components.items() if n != INPUTS for p in c.output_names()]
-    metadata = {"simulated": str(path), "inputs": None if inputs is None else str(inputs)}
-    try:
-        return _unprefixed(Master(system, step_size=step, record=record).run(stop, start, metadata), prefix)
-    except SimulationError as error:
-        error.partial_result = _unprefixed(error.partial_result, prefix)
-        raise
-
-
-def _unprefixed(result: Result, prefix: str) -> Result:
-    """The result with ``prefix`` taken off the signal names (an FMU's outputs go by its variable names)."""
-    rename = {name: name.removeprefix(prefix) for name in result.signals.columns}
-    return Result(result.signals.rename(columns=rename), {rename.get(k, k): u for k, u in result.units.items()},
-                  result.metadata)
+    experiment = Experiment(stop_time=stop, start_time=start, step_size=step, record=record)
+    return run_experiment(system, experiment, {"simulated": str(path), "inputs": None if inputs is None else str(inputs)})
 
 
 def _fmu_system(path: Path, inputs: str | Path | None):
     fmu = FmuSlave(path.stem, path)
+    fmu.prefixed = False  # its outputs go by their variable names
     system = System([fmu])
     if inputs is not None:
         time, columns = read_inputs(inputs, {p.name: p for p in fmu.inputs})
@@ -135,7 +125,7 @@ def _fmu_system(path: Path, inputs: str | Path | None):
     experiment = fmu.description.defaultExperiment
     start, stop, step = ((experiment.startTime, experiment.stopTime, experiment.stepSize) if experiment
                          else (None, None, None))
-    return system, float(start or 0.0), _number(stop), _number(step), f"{fmu.name}."
+    return system, float(start or 0.0), _number(stop), _number(step)
 
 
 def _ssp_system(ssp: SspSystem, inputs: str | Path | None):
@@ -149,7 +139,7 @@ def _ssp_system(ssp: SspSystem, inputs: str | Path | None):
     system = ssp.build(blocks, connections)
     steps = [_number(c.description.defaultExperiment.stepSize) for c in system.components.values()
              if isinstance(c, FmuSlave) and c.description.defaultExperiment]
-    return system, ssp.start_time, ssp.stop_time, min((s for s in steps if s), default=None), ""
+    return system, ssp.start_time, ssp.stop_time, min((s for s in steps if s), default=None)
 
 
 def _number(text) -> float | None:

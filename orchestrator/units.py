@@ -19,6 +19,7 @@ KMH_PER_MS = 3.6
 MS_PER_MPH = 0.44704  # international mile per hour
 RAD_S_PER_RPM = math.pi / 30
 RPM_PER_RAD_S = 30 / math.pi
+NM_PER_LBF_FT = 0.45359237 * 9.80665 * 0.3048  # pound-force (avoirdupois pound, g_n) x foot
 KG_PER_G = 1e-3
 G_PER_KG = 1e3
 
@@ -66,7 +67,7 @@ UNITS: dict[str, Unit] = {
     "g/kJ": Unit({"m": -2, "s": 2}, 1e-6),
     "N.m/rpm": Unit({"kg": 1, "m": 2, "s": -1, "rad": -1}, RPM_PER_RAD_S),
     "N.m/rpm2": Unit({"kg": 1, "m": 2, "rad": -2}, RPM_PER_RAD_S ** 2),
-    "lbf.ft": Unit(_TORQUE, 0.45359237 * 9.80665 * 0.3048),  # pound-force (avoirdupois pound, g_n) x foot
+    "lbf.ft": Unit(_TORQUE, NM_PER_LBF_FT),
 }
 
 

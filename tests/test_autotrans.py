@@ -20,10 +20,11 @@ from orchestrator.cli import main
 from orchestrator.control import ShiftController, ShiftControllerParameters
 from orchestrator.export import FMU_DIR
 from orchestrator.fmi import FmuSlave
-from orchestrator.run import RunConfig, run_cycle, schedule_of
+from orchestrator.run import RunConfig, run_cycle
 from orchestrator.schedules import load_schedule
+from orchestrator.schedules.autotrans import schedule_from_tables
+from orchestrator.schedules.design import schedule_for
 from orchestrator.vehicles import load_vehicle, plant_parameters
-from orchestrator.vehicles.autotrans import schedule_from_tables
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "orchestrator" / "vehicles" / "data"
@@ -95,7 +96,7 @@ def test_the_vehicle_file_holds_the_examples_data_in_si(spec):
 
 
 def test_the_schedule_file_is_the_examples_tables_on_the_union_of_breakpoints(spec):
-    schedule = schedule_of(RunConfig(vehicle="autotrans"), spec)
+    schedule = schedule_for(spec, RunConfig(vehicle="autotrans").schedule)
     built = schedule_from_tables()
     np.testing.assert_allclose(schedule.pedal * 100, [0, 5, 25, 35, 40, 50, 90, 100])
     np.testing.assert_allclose(schedule.upshift, built.upshift, atol=1e-9 / 3.6)

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, fsolve
 
-from orchestrator.analysis.drive import drive
 from orchestrator.control import ShiftController
 from orchestrator.cycles import load_cycle
 from orchestrator.export import FMU_DIR
+from orchestrator.run import drive
 from orchestrator.schedules import ScheduleError
 from orchestrator.schedules.acceleration import acceleration_curves, best_acceleration_upshift, design_dynamic
 from orchestrator.schedules.economy import (
@@ -24,7 +24,8 @@ from orchestrator.schedules.shift_points import CROSSING, HIGHER_GEAR_LOWEST
 from orchestrator.schedules.three_parameter import (
     ThreeParameterSchedule, load_any_schedule, read_three_parameter_schedule, write_three_parameter_schedule,
 )
-from orchestrator.vehicles import RPM, VehicleSpec, load_vehicle
+from orchestrator.units import RAD_S_PER_RPM as RPM
+from orchestrator.vehicles import VehicleSpec, load_vehicle
 
 KMH = 1 / 3.6
 # the paper's car (orchestrator/vehicles/paper.toml)

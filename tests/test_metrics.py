@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import trapezoid
 
-from orchestrator.analysis.metrics import (
+from orchestrator.metrics import (
     Metrics,
     compute_metrics,
     distance_error_pct,

@@ -10,10 +10,10 @@ import pandas as pd
 import pytest
 
 from orchestrator.analysis.convergence import gear_sequence
-from orchestrator.analysis.reference import MonolithicPlant, ReferencePlantError
 from orchestrator.cli import main
 from orchestrator.export import PACKAGE_DIR
 from orchestrator.export.modelica import load_explicit_model
+from orchestrator.reference_plant import MonolithicPlant, ReferencePlantError
 from orchestrator.run import RunConfig, run_cycle
 
 PAPER = tomllib.loads((Path(__file__).resolve().parents[1] / "orchestrator" / "vehicles" / "paper.toml").read_text())

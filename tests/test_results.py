@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 import scipy.io
 
-from orchestrator.results import Result, package_versions, plot_drive_cycle, read_result
+from orchestrator.plots import plot_drive_cycle
+from orchestrator.results import Result, package_versions, read_result
 
 TIME = np.linspace(0.0, 2.0, 21)
 SPEED = 10.0 * np.sin(TIME)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orchestrator.analysis.metrics import hunting_events
 from orchestrator.cycles import load_cycle
+from orchestrator.metrics import hunting_events
 from orchestrator.run import RunConfig, run_cycle
 
 CYCLES = ["ECE-15", "EUDC", "NEDC", "WLTC-3b", "UDDS", "FTP-75", "HWFET", "US06"]

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from orchestrator.analysis.metrics import hunting_events
 from orchestrator.control import ShiftController, ShiftControllerParameters
 from orchestrator.control.shift_controller import TRANSITIONS
+from orchestrator.metrics import hunting_events
 from orchestrator.schedules import ShiftSchedule, engine_speed_rule
-from orchestrator.schedules.rule import RPM
+from orchestrator.units import RAD_S_PER_RPM as RPM
 
 KMH = 1 / 3.6
 

@@ -13,7 +13,8 @@ from orchestrator.cli import main
 from orchestrator.control import Driver, DriverParameters
 from orchestrator.cycles import CycleSource, load_cycle
 from orchestrator.master import Master
-from orchestrator.run import RunConfig, run_cycle, schedule_of, shift_controller
+from orchestrator.run import RunConfig, run_cycle, shift_controller
+from orchestrator.schedules.design import schedule_for
 from orchestrator.ssp import SspError, read_ssp
 from orchestrator.system import SystemDescriptionError
 from orchestrator.vehicles import load_vehicle, plant_parameters
@@ -72,7 +73,7 @@ def test_imported_plant_with_our_blocks_drives_ece15_exactly_like_run_cycle(plan
     vehicle = load_vehicle(config.vehicle)
     cycle = load_cycle(config.cycle)
     blocks = [CycleSource(cycle), Driver(DriverParameters()), shift_controller(config, vehicle,
-                                                                              schedule_of(config, vehicle))]
+                                                                              schedule_for(vehicle, config.schedule))]
     with read_ssp(plant) as ssp:
         system = ssp.build(blocks, BLOCK_CONNECTIONS)
         result = Master(system, step_size=config.step_size).run(round(cycle.duration_s / 0.01) * 0.01).signals

@@ -12,7 +12,8 @@ from orchestrator.schedules.acceleration import design_dynamic
 from orchestrator.schedules.economy import design_economy
 from orchestrator.schedules.locked_driveline import LockedDriveline
 from orchestrator.tables import interpolate
-from orchestrator.vehicles import RPM, load_vehicle
+from orchestrator.units import RAD_S_PER_RPM as RPM
+from orchestrator.vehicles import load_vehicle
 
 KMH = 1 / 3.6
 

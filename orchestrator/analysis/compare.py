@@ -246,7 +246,7 @@ def plot_comparison(comparison: Comparison, out_dir: str | Path) -> list[Path]:
     """One PNG per signal: result over baseline with the tolerance tube, and the error below."""
     from matplotlib.figure import Figure
 
-    from orchestrator.results import atomic_write
+    from orchestrator.atomic import atomic_write
 
     out_dir = Path(out_dir)
     paths = []

@@ -25,15 +25,18 @@ from pathlib import Path
 
 import numpy as np
 
+from orchestrator.atomic import atomic_write, write_text
 from orchestrator.cycles import load_cycle
-from orchestrator.master import Master
-from orchestrator.run import RunConfig, build_car, schedule_of
+from orchestrator.experiment import Experiment, run_experiment
+from orchestrator.config import RunConfig
+from orchestrator.run import build_car
+from orchestrator.schedules.design import schedule_for
+from orchestrator.units import KMH_PER_MS
 from orchestrator.vehicles import load_vehicle
 
 STEPS = (0.001, 0.002, 0.005, 0.01, 0.02, 0.04)  # s
 CYCLES = ("ECE-15", "WLTC-3b")
 SIGNALS = ("vehicle.speed", "engine.fuelMass", "shift.gear")
-KMH = 3.6  # km/h per m/s
 
 
 @dataclass(frozen=True)
@@ -52,24 +55,19 @@ class StepError:
 
 def record(config: RunConfig) -> tuple[dict[str, np.ndarray], float]:
     """The car's speed, fuel mass and gear at every macro step, and the wall time (s)."""
-    import time as clock
-
     vehicle, cycle = load_vehicle(config.vehicle), load_cycle(config.cycle)
-    system, _ = build_car(config, vehicle, cycle, schedule_of(config, vehicle))
-    plant = system.components.get("plant")
-    names = [plant.outer_signal(n) if plant else n for n in SIGNALS]
-    master = Master(system, step_size=config.step_size, algorithm=config.algorithm, record=names)
-    started = clock.perf_counter()
-    result = master.run(round(cycle.duration_s / config.step_size) * config.step_size)
-    wall = clock.perf_counter() - started
-    return {name: result.signals[column].to_numpy() for name, column in zip(SIGNALS, names)}, wall
+    system, _ = build_car(config, vehicle, cycle, schedule_for(vehicle, config.schedule))
+    experiment = Experiment(stop_time=cycle.duration_s, step_size=config.step_size, algorithm=config.algorithm,
+                            record=SIGNALS)
+    result = run_experiment(system, experiment)
+    return {name: result.signals[name].to_numpy() for name in SIGNALS}, result.metadata["wall_time_s"]
 
 
 def step_error(cycle: str, step_size: float, vehicle: str = "paper") -> StepError:
     """Run both plants at ``step_size`` and compare them."""
     cosim, cosim_wall = record(RunConfig(vehicle=vehicle, cycle=cycle, step_size=step_size))
     reference, reference_wall = record(RunConfig(vehicle=vehicle, cycle=cycle, step_size=step_size, reference=True))
-    speed_error = (cosim["vehicle.speed"] - reference["vehicle.speed"]) * KMH
+    speed_error = (cosim["vehicle.speed"] - reference["vehicle.speed"]) * KMH_PER_MS
     return StepError(
         cycle=cycle, step_size=step_size,
         max_speed_error_kmh=float(np.max(np.abs(speed_error))),
@@ -160,8 +158,8 @@ def plot(errors: list[StepError], path: Path) -> Path:
                    "open markers: gear sequences differ")
     axes.grid(True, which="both", alpha=0.3)
     axes.legend(fontsize=7, loc="upper left")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=120)
+    with atomic_write(path) as tmp:
+        figure.savefig(tmp, format="png", dpi=120)
     return path
 
 
@@ -175,7 +173,7 @@ def main(argv: list[str] | None = None) -> None:
     errors = study(tuple(args.cycles), tuple(args.steps), args.workers)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "cosim_error.json").write_text(json.dumps({
+    write_text(out / "cosim_error.json", json.dumps({
         "errors": [asdict(e) for e in errors], "orders": orders_by_cycle(errors)}, indent=2) + "\n")
     print(markdown_table(errors))
     print(f"plot: {plot(errors, out / 'cosim_error.png')}")

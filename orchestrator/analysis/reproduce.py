@@ -16,16 +16,18 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.analysis.drive import Drive, drive
 from orchestrator.analysis.wot import wot_test
+from orchestrator.atomic import atomic_write, write_text
 from orchestrator.cycles import DriveCycle, load_cycle
-from orchestrator.results import atomic_write, plot_drive_cycle
+from orchestrator.plots import plot_drive_cycle
+from orchestrator.run import RunOutput, drive
 from orchestrator.schedules import write_schedule
 from orchestrator.schedules.acceleration import acceleration_curves, design_dynamic
 from orchestrator.schedules.economy import design_economy, design_economy_3p
 from orchestrator.schedules.locked_driveline import LockedDriveline
 from orchestrator.schedules.plots import plot_acceleration_curves, plot_schedule
 from orchestrator.schedules.three_parameter import write_three_parameter_schedule
+from orchestrator.units import KMH_PER_MS
 from orchestrator.vehicles import VehicleSpec, load_vehicle
 
 #: Table I of the paper
@@ -37,7 +39,6 @@ PAPER_TABLE_1 = {
 }
 PAPER_CYCLE = {"duration_s": 200.0, "distance_km": 0.9914}
 LIGHT_FLYWHEEL_KG_M2 = 0.2
-WOT_DURATION_S = 45.0
 
 
 def designs(vehicle: VehicleSpec, downshift: str = "robust") -> dict:
@@ -57,7 +58,7 @@ def with_engine_inertia(vehicle: VehicleSpec, inertia: float) -> VehicleSpec:
     return VehicleSpec(f"{vehicle.name}, J_e = {inertia:g} kg m2", vehicle.path, data)
 
 
-def row(run: Drive, time_0_97_s: float, time_0_100_s: float) -> dict:
+def row(run: RunOutput, time_0_97_s: float, time_0_100_s: float) -> dict:
     """One column of Table I (and the extras we report) from an ECE-15 run and a WOT test."""
     m = run.metrics
     return {
@@ -72,7 +73,7 @@ def row(run: Drive, time_0_97_s: float, time_0_100_s: float) -> dict:
     }
 
 
-def fuel_breakdown(run: Drive) -> dict:
+def fuel_breakdown(run: RunOutput) -> dict:
     """Where the fuel goes on the cycle: share burnt at standstill and the mean BSFC when driving."""
     s = run.result.signals
     t, v = s["time"].to_numpy(), s["vehicle.speed"].to_numpy()
@@ -116,7 +117,7 @@ def reproduce(out_dir: str | Path, vehicle_name: str = "paper") -> dict:
         for panel in plot_drive_cycle(run.result, figures / f"ece15_{name}"):
             if panel.name not in ("speed.png", "gear.png"):
                 panel.unlink()
-        wot = wot_test(vehicle, design.schedule, duration_s=WOT_DURATION_S)
+        wot = wot_test(vehicle, design.schedule)
         table[name] = row(run, wot.time_0_97_s, wot.time_0_100_s)
         table[name]["distance_0_97_m"] = wot.distance_0_97_m
 
@@ -128,7 +129,7 @@ def reproduce(out_dir: str | Path, vehicle_name: str = "paper") -> dict:
     light_rows = {}
     for name in ("dynamic", "economy"):
         schedule = light_designs[name].schedule
-        wot = wot_test(light, schedule, duration_s=WOT_DURATION_S)
+        wot = wot_test(light, schedule)
         light_rows[name] = row(drive(light, cycle, schedule), wot.time_0_97_s, wot.time_0_100_s)
 
     summary = {
@@ -140,12 +141,11 @@ def reproduce(out_dir: str | Path, vehicle_name: str = "paper") -> dict:
         "cycle": {"name": cycle.name, "duration_s": cycle.duration_s, "distance_km": cycle.distance_m / 1000},
         "paper_cycle": PAPER_CYCLE,
         "rotating_mass_factor": [driveline.rotating_mass_factor(g) for g in range(1, driveline.gears + 1)],
-        "upshift_at_full_pedal_kmh": {name: (d.schedule.upshift[:, -1] * 3.6).tolist()
+        "upshift_at_full_pedal_kmh": {name: (d.schedule.upshift[:, -1] * KMH_PER_MS).tolist()
                                       for name, d in designed.items() if name != "economy_3p"},
         "upshift_cases": {name: _case_counts(d) for name, d in designed.items()},
     }
-    with atomic_write(out / "table1.json") as tmp:
-        tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    write_text(out / "table1.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.analysis.reproduce import publish_figures
-from orchestrator.results import atomic_write
+from orchestrator.atomic import write_text
 from orchestrator.schedules.engine_maps import engine_maps_from_spec
 from orchestrator.vehicles import load_vehicle
 
@@ -39,9 +39,7 @@ def write_results_page(summary: dict, out_dir: str | Path, docs_dir: str | Path)
     docs = Path(docs_dir)
     publish_figures(out_dir, docs)
     path = docs / "results.md"
-    with atomic_write(path) as tmp:
-        tmp.write_text(page(summary), encoding="utf-8")
-    return path
+    return write_text(path, page(summary))
 
 
 def page(s: dict) -> str:

@@ -2,7 +2,8 @@
 
 From standstill on a level road the pedal is floored at t = 0 and held; the shift controller
 works with the given schedule. The ``driver`` block is replaced by ``FullThrottle`` (pedal 1,
-brake 0), the cycle is a constant 0 km/h trace that only feeds the unused driver inputs.
+brake 0), the cycle is a constant 0 km/h trace that only feeds the unused driver inputs. The run
+ends at the macro step that reaches the last target speed (100 km/h), or at ``duration_s``.
 Results: the times to 97 km/h (60 mph, the paper's Table I) and 100 km/h, the distances covered
 by then (both linearly interpolated between samples) and the traces.
 """
@@ -14,16 +15,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from orchestrator.analysis.drive import drive
 from orchestrator.component import PythonBlock
 from orchestrator.control import Driver
 from orchestrator.cycles import DriveCycle
-from orchestrator.run import RunConfig
+from orchestrator.config import WOT_MAX_DURATION_S
+from orchestrator.master import StopCondition
+from orchestrator.config import RunConfig
+from orchestrator.run import drive
 from orchestrator.schedules import ShiftSchedule
 from orchestrator.schedules.three_parameter import ThreeParameterSchedule
+from orchestrator.units import MS_PER_KMH
 from orchestrator.vehicles import VehicleSpec
 
-KMH = 1.0 / 3.6  #: m/s per km/h
 TARGETS_KMH = (97.0, 100.0)
 
 
@@ -79,13 +82,14 @@ def crossing(time: np.ndarray, speed: np.ndarray, distance: np.ndarray, target: 
 
 
 def wot_test(vehicle: VehicleSpec, schedule: ShiftSchedule | ThreeParameterSchedule,
-             config: RunConfig | None = None, duration_s: float = 60.0) -> WotResult:
-    """Floor the pedal from standstill for ``duration_s`` (s) with ``schedule``."""
+             config: RunConfig | None = None, duration_s: float = WOT_MAX_DURATION_S) -> WotResult:
+    """Floor the pedal from standstill with ``schedule`` until the last target speed, at most ``duration_s`` (s)."""
     cycle = DriveCycle("WOT", np.array([0.0, duration_s]), np.zeros(2))
     config = config or RunConfig(vehicle=vehicle.name, cycle=cycle.name)
-    run = drive(vehicle, cycle, schedule, config, driver=FullThrottle(), duration_s=duration_s)
+    reached = StopCondition("vehicle.speed", max(TARGETS_KMH) * MS_PER_KMH)
+    run = drive(vehicle, cycle, schedule, config, driver=FullThrottle(), stop_when=[reached])
     s = run.result.signals
     time, speed, distance = (s[name].to_numpy() for name in ("time", "vehicle.speed", "vehicle.distance"))
-    (t97, d97), (t100, d100) = (crossing(time, speed, distance, kmh * KMH) for kmh in TARGETS_KMH)
+    (t97, d97), (t100, d100) = (crossing(time, speed, distance, kmh * MS_PER_KMH) for kmh in TARGETS_KMH)
     return WotResult(t97, t100, d97, d100, time, speed, distance, s["shift.gear"].to_numpy(),
                      s["engine.speed"].to_numpy(), run.shift_events)

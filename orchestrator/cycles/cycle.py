@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-KMH = 1.0 / 3.6  #: m/s per km/h
+from orchestrator.units import MS_PER_KMH
 
 DATA_DIR = Path(__file__).parent / "data"
 
@@ -92,7 +92,7 @@ class DriveCycle:
     @property
     def speed_kmh(self) -> np.ndarray:
         """Speed samples in km/h, for printing and plotting."""
-        return self.speed_m_s / KMH
+        return self.speed_m_s / MS_PER_KMH
 
     def speed_at(self, t: float | np.ndarray) -> float | np.ndarray:
         """Reference speed (m/s) at time ``t`` (s), linear between samples."""
@@ -150,7 +150,7 @@ def read_cycle_csv(path: Path, name: str | None = None) -> DriveCycle:
         rows = list(csv.reader(stream))
     time, speed_kmh, lines = _parse_rows(rows, path)
     _check_arrays(time, speed_kmh, where=str(path), lines=lines, speed_unit="km/h")
-    return DriveCycle(name or path.stem, time, speed_kmh * KMH)
+    return DriveCycle(name or path.stem, time, speed_kmh * MS_PER_KMH)
 
 
 def _looks_like_path(text: str) -> bool:

@@ -9,16 +9,18 @@ throttle is a pedal position 0..1 and the brake torque is in N m.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from orchestrator.component import Port, PythonBlock
+from orchestrator.units import NM_PER_LBF_FT
 
-LBF_FT = 1.3558179483314004  #: N m per lbf ft (0.3048 m x 4.4482216152605 N)
 COLUMNS = ("time_s", "throttle_pct", "brake")
-DATA_DIR = Path(__file__).resolve().parents[1] / "vehicles" / "data"
+#: shipped manoeuvres live with the vehicle data they were published with (the MathWorks example)
+DATA_DIR = Path(str(resources.files("orchestrator.vehicles") / "data"))
 
 
 class ManoeuvreError(ValueError):
@@ -64,7 +66,7 @@ def load_manoeuvre(name_or_path: str | Path) -> Manoeuvre:
                              f"{','.join(COLUMNS)} (s, %, lbf ft), found {','.join(map(str, table.columns))}")
     values = {c: pd.to_numeric(table[c], errors="coerce").to_numpy(dtype=float) for c in COLUMNS}
     _check(path, values)
-    return Manoeuvre(path.stem, values["time_s"], values["throttle_pct"] / 100.0, values["brake"] * LBF_FT)
+    return Manoeuvre(path.stem, values["time_s"], values["throttle_pct"] / 100.0, values["brake"] * NM_PER_LBF_FT)
 
 
 def _check(path: Path, values: dict[str, np.ndarray]) -> None:

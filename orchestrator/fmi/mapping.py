@@ -226,6 +226,9 @@ class MappedFmu(Component):
     def terminate(self) -> None:
         self._slave.terminate()
 
+    def identity(self) -> dict[str, str]:
+        return self._slave.identity()
+
 
 def mapped_fmu(name: str, path: str | Path, parameters: Mapping[str, float] | None, ports: Mapping[str, str],
                units: Mapping[str, str] | None = None, replaces: str | Path | None = None,

@@ -9,6 +9,7 @@ lives in a small binding object, ``_Fmi2`` or ``_Fmi3``.
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import shutil
 from collections.abc import Mapping
 from functools import partial
@@ -16,8 +17,13 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 from fmpy.fmi3 import FMU3Slave
 
 from orchestrator.component import Component, Port
@@ -150,6 +156,7 @@ class FmuSlave(Component):
                  sample_time: float | None = None):
         self.name = name
         self.path = Path(path)
+        self._identity: dict[str, str] | None = None
         self.sample_time = sample_time
         check_archive(self.path)
         check_description(self.path)
@@ -258,6 +265,19 @@ class FmuSlave(Component):
         setter = getattr(self._fmu, f"set{self._binding_type.types[kind][0]}")
         self._checked(f"setting parameter {name} = {value}",
                       lambda: setter([variable.valueReference], [convert(value)]))
+
+    def identity(self) -> dict[str, str]:
+        """File, checksum, FMI version, GUID (FMI 3: instantiation token) and generating tool."""
+        if self._identity is None:
+            description = self.description
+            self._identity = {
+                "path": str(self.path),
+                "sha256": hashlib.sha256(self.path.read_bytes()).hexdigest(),
+                "fmi_version": description.fmiVersion,
+                "guid": description.guid,
+                "generation_tool": description.generationTool or "",
+            }
+        return self._identity
 
     def terminate(self) -> None:
         fmu, self._fmu = self._fmu, None

@@ -18,7 +18,7 @@ import numpy as np
 
 from orchestrator.component import Component
 from orchestrator.tables import interpolate
-from orchestrator.vehicles import RPM, VehicleSpec
+from orchestrator.vehicles import RAD_S_PER_RPM, VehicleSpec
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,15 +60,15 @@ def engine_maps_from_spec(spec: VehicleSpec) -> EngineMaps:
     get = spec.get
     return EngineMaps(
         torque_pedal=np.asarray(get("engine.torque_map.pedal"), float),
-        torque_speed=np.asarray(get("engine.torque_map.speed_rpm"), float) * RPM,
+        torque_speed=np.asarray(get("engine.torque_map.speed_rpm"), float) * RAD_S_PER_RPM,
         torque=np.asarray(get("engine.torque_map.torque_Nm"), float),
         torque_extrapolate=bool(get("engine.torque_map.extrapolate")),
-        fuel_speed=np.asarray(get("engine.fuel_map.speed_rpm"), float) * RPM,
+        fuel_speed=np.asarray(get("engine.fuel_map.speed_rpm"), float) * RAD_S_PER_RPM,
         fuel_torque=np.asarray(get("engine.fuel_map.torque_Nm"), float),
         fuel_rate=np.asarray(get("engine.fuel_map.fuel_rate_g_per_s"), float) * 1e-3,
         fuel_extrapolate=bool(get("engine.fuel_map.extrapolate")),
-        idle_speed=float(get("engine.idle_speed_rpm")) * RPM,
-        top_speed=(float(get("engine.rev_limit_rpm")) - float(get("engine.rev_limit_band_rpm"))) * RPM,
+        idle_speed=float(get("engine.idle_speed_rpm")) * RAD_S_PER_RPM,
+        top_speed=(float(get("engine.rev_limit_rpm")) - float(get("engine.rev_limit_band_rpm"))) * RAD_S_PER_RPM,
     )
 
 

@@ -20,7 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.schedules.schedule import KMH, ScheduleError, ShiftSchedule, check_schedule, check_speed_ranges
+from orchestrator.atomic import write_text
+from orchestrator.schedules.schedule import ScheduleError, ShiftSchedule, check_schedule, check_speed_ranges
+from orchestrator.units import MS_PER_KMH
 
 DATA_DIR = Path(__file__).parent / "data"
 
@@ -115,8 +117,8 @@ def read_schedule(path: str | Path, max_speed_per_gear=None) -> ShiftSchedule:
                     f"{len(pedal_pct)}"
                 )
     pedal = np.array(pedal_pct) / 100.0
-    up = np.array(upshift) * KMH
-    down = np.array(downshift) * KMH
+    up = np.array(upshift) * MS_PER_KMH
+    down = np.array(downshift) * MS_PER_KMH
     check_schedule(pedal, up, down, where)
     if max_speed_per_gear is not None:
         check_speed_ranges(up, down, pedal, max_speed_per_gear, where)
@@ -136,18 +138,15 @@ def write_schedule(schedule: ShiftSchedule, path: str | Path) -> Path:
             "",
             "[[shift]]",
             f"gears = [{i + 1}, {i + 2}]",
-            f"upshift_kmh = {_array(schedule.upshift[i] / KMH)}",
-            f"downshift_kmh = {_array(schedule.downshift[i] / KMH)}",
+            f"upshift_kmh = {_array(schedule.upshift[i] / MS_PER_KMH)}",
+            f"downshift_kmh = {_array(schedule.downshift[i] / MS_PER_KMH)}",
         ]
     return write_lines(path, lines)
 
 
 def write_lines(path: Path, lines: list[str]) -> Path:
-    """Write a schedule file's lines through a temporary file, so no half-written file stays."""
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    temporary.replace(path)
-    return path
+    """Write a schedule file's lines atomically, so no half-written file stays."""
+    return write_text(path, "\n".join(lines) + "\n")
 
 
 def _is_pair(value) -> bool:

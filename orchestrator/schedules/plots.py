@@ -8,12 +8,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from orchestrator.results import atomic_write
+from orchestrator.atomic import atomic_write
 from orchestrator.schedules.acceleration import AccelerationCurves
 from orchestrator.schedules.schedule import ShiftSchedule
 from orchestrator.schedules.three_parameter import ThreeParameterSchedule
-
-KMH_PER_M_S = 3.6
+from orchestrator.units import KMH_PER_MS
 
 
 def plot_acceleration_curves(curves: AccelerationCurves, path: str | Path,
@@ -27,7 +26,7 @@ def plot_acceleration_curves(curves: AccelerationCurves, path: str | Path,
     for number, pedal in enumerate(pedals):
         p = int(abs(curves.pedal - pedal).argmin())
         for g, speed in enumerate(curves.speed):
-            axes.plot(speed * KMH_PER_M_S, curves.acceleration[g, p], styles[number % len(styles)],
+            axes.plot(speed * KMH_PER_MS, curves.acceleration[g, p], styles[number % len(styles)],
                       color=f"C{g}", label=f"gear {g + 1}, {curves.pedal[p] * 100:g} % pedal")
     axes.axhline(0.0, color="0.5", linewidth=0.8)
     axes.set(title="Acceleration curves, converter locked (eq. 13-15)", xlabel="vehicle speed (km/h)",
@@ -50,9 +49,9 @@ def plot_schedule(schedule: ShiftSchedule | ThreeParameterSchedule, path: str | 
     panels = figure.subplots(1, len(slices), sharey=True, squeeze=False)[0]
     for axes, lines, label in zip(panels, slices, _labels(schedule)):
         for i in range(lines.gears - 1):
-            axes.plot(lines.upshift[i] * KMH_PER_M_S, lines.pedal * 100, "-", color=f"C{i}",
+            axes.plot(lines.upshift[i] * KMH_PER_MS, lines.pedal * 100, "-", color=f"C{i}",
                       label=f"{i + 1}->{i + 2}")
-            axes.plot(lines.downshift[i] * KMH_PER_M_S, lines.pedal * 100, "--", color=f"C{i}",
+            axes.plot(lines.downshift[i] * KMH_PER_MS, lines.pedal * 100, "--", color=f"C{i}",
                       label=f"{i + 2}->{i + 1}")
         axes.set(title=label, xlabel="vehicle speed (km/h)")
         axes.grid(True, alpha=0.3)

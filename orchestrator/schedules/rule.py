@@ -7,14 +7,12 @@ that rises linearly with the pedal; downshift n+1 -> n at (1 - A) times that spe
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from orchestrator.schedules.schedule import ShiftSchedule
-
-RPM = math.pi / 30.0  #: rad/s per rpm
+from orchestrator.units import RAD_S_PER_RPM
 
 
 def buffer_zone_downshift(upshift: np.ndarray, buffer_zone: float) -> np.ndarray:
@@ -38,8 +36,8 @@ def engine_speed_rule(
     final_drive: float,
     wheel_radius: float,
     pedal: Sequence[float] = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0),
-    engine_speed_low: float = 1300 * RPM,
-    engine_speed_high: float = 2000 * RPM,
+    engine_speed_low: float = 1300 * RAD_S_PER_RPM,
+    engine_speed_high: float = 2000 * RAD_S_PER_RPM,
     buffer_zone: float = 0.4,
     name: str = "engine_speed_rule",
     description: str = "",

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-KMH = 1.0 / 3.6  #: m/s per km/h
+from orchestrator.units import MS_PER_KMH
 
 
 class ScheduleError(ValueError):
@@ -113,8 +113,8 @@ def check_schedule(pedal: np.ndarray, upshift: np.ndarray, downshift: np.ndarray
             j = int(bad[0])
             raise ScheduleError(
                 f"{pair}: downshift must be strictly below upshift at every pedal position; at "
-                f"{pedal[j] * 100:g} % pedal downshift {downshift[i][j] / KMH:g} km/h >= "
-                f"upshift {upshift[i][j] / KMH:g} km/h"
+                f"{pedal[j] * 100:g} % pedal downshift {downshift[i][j] / MS_PER_KMH:g} km/h >= "
+                f"upshift {upshift[i][j] / MS_PER_KMH:g} km/h"
             )
         if i > 0:
             bad = np.flatnonzero(upshift[i] < upshift[i - 1])
@@ -122,8 +122,8 @@ def check_schedule(pedal: np.ndarray, upshift: np.ndarray, downshift: np.ndarray
                 j = int(bad[0])
                 raise ScheduleError(
                     f"{pair}: upshift line must not lie below the one of shift {i}-{i + 1}; at "
-                    f"{pedal[j] * 100:g} % pedal {upshift[i][j] / KMH:g} km/h < "
-                    f"{upshift[i - 1][j] / KMH:g} km/h"
+                    f"{pedal[j] * 100:g} % pedal {upshift[i][j] / MS_PER_KMH:g} km/h < "
+                    f"{upshift[i - 1][j] / MS_PER_KMH:g} km/h"
                 )
 
 
@@ -147,9 +147,9 @@ def check_speed_ranges(
             if bad.size:
                 j = int(bad[0])
                 raise ScheduleError(
-                    f"{where}: shift {i + 1}-{i + 2}: {kind} speed {line[j] / KMH:g} km/h at "
+                    f"{where}: shift {i + 1}-{i + 2}: {kind} speed {line[j] / MS_PER_KMH:g} km/h at "
                     f"{pedal[j] * 100:g} % pedal is above the top speed of gear {i + 1}, "
-                    f"{top[i] / KMH:g} km/h"
+                    f"{top[i] / MS_PER_KMH:g} km/h"
                 )
 
 
@@ -166,4 +166,4 @@ def _pct(pedal: np.ndarray) -> str:
 
 
 def _kmh(line: np.ndarray) -> str:
-    return "[" + ", ".join(f"{v / KMH:g}" for v in line) + "]"
+    return "[" + ", ".join(f"{v / MS_PER_KMH:g}" for v in line) + "]"

@@ -31,13 +31,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from orchestrator.config import DOWNSHIFT_RULES
 from orchestrator.schedules.rule import buffer_zone_downshift
 from orchestrator.schedules.schedule import ShiftSchedule
 
 HIGHER_GEAR_LOWEST = "higher gear's lowest speed"
 CROSSING = "crossing"
 LOWER_GEAR_TOP = "lower gear's top speed"
-DOWNSHIFT_RULES = ("robust", "per-pedal")
 
 
 @dataclass(frozen=True, eq=False)

@@ -29,8 +29,9 @@ import numpy as np
 
 from orchestrator.schedules.files import _array, _numbers, _string, load_schedule, read_toml, write_lines
 from orchestrator.schedules.schedule import (
-    KMH, ScheduleError, ShiftSchedule, _frozen, check_schedule, check_speed_ranges,
+    ScheduleError, ShiftSchedule, _frozen, check_schedule, check_speed_ranges,
 )
+from orchestrator.units import MS_PER_KMH
 
 _TOP_KEYS = {"name", "description", "pedal_pct", "acceleration_m_s2", "shift"}
 _SHIFT_KEYS = {"gears", "upshift_kmh", "downshift_kmh"}
@@ -172,7 +173,8 @@ def read_three_parameter_schedule(path: str | Path) -> ThreeParameterSchedule:
                                     f"({len(acceleration)})")
             rows.append([_row(row, len(pedal), f"{label}: {key} row {k + 1}") for k, row in enumerate(value)])
     return ThreeParameterSchedule(str(data.get("name", path.stem)), pedal, acceleration,
-                                  np.array(lines["upshift_kmh"]) * KMH, np.array(lines["downshift_kmh"]) * KMH,
+                                  np.array(lines["upshift_kmh"]) * MS_PER_KMH,
+                                  np.array(lines["downshift_kmh"]) * MS_PER_KMH,
                                   str(data.get("description", "")))
 
 
@@ -188,7 +190,7 @@ def write_three_parameter_schedule(schedule: ThreeParameterSchedule, path: str |
     for i in range(schedule.gears - 1):
         lines += ["", "[[shift]]", f"gears = [{i + 1}, {i + 2}]"]
         for key, values in (("upshift_kmh", schedule.upshift[i]), ("downshift_kmh", schedule.downshift[i])):
-            rows = ",\n".join(f"    {_array(row / KMH)}" for row in values)
+            rows = ",\n".join(f"    {_array(row / MS_PER_KMH)}" for row in values)
             lines.append(f"{key} = [\n{rows},\n]")
     return write_lines(path, lines)
 

@@ -14,10 +14,10 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import orchestrator
+from orchestrator.atomic import atomic_write
 from orchestrator.component import Port
 from orchestrator.fmi import FmuSlave
 from orchestrator.fmi.slave import KINDS
-from orchestrator.results import atomic_write
 from orchestrator.ssp.schema import FMU_TYPE, SSC, SSD, SSD_FILE, SSV
 from orchestrator.system import Connection, Signal, System
 
@@ -30,12 +30,14 @@ for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV)):
 def export_plant(vehicle: str, path: str | Path) -> Path:
     """The car's plant FMUs with ``vehicle``'s parameters as an SSP, open where the Python blocks connect."""
     from orchestrator.cycles import load_cycle
-    from orchestrator.run import RunConfig, build_car, schedule_of
+    from orchestrator.config import RunConfig
+    from orchestrator.run import build_car
+    from orchestrator.schedules.design import schedule_for
     from orchestrator.vehicles import load_vehicle
 
     config = RunConfig(vehicle=vehicle)
     spec = load_vehicle(vehicle)
-    car, _ = build_car(config, spec, load_cycle(config.cycle), schedule_of(config, spec))
+    car, _ = build_car(config, spec, load_cycle(config.cycle), schedule_for(spec, config.schedule))
     plant, inputs, outputs = open_plant(car)
     return write_ssp(path, plant, inputs, outputs, name="plant")
 

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.tables import pad_table
+from orchestrator.units import RAD_S_PER_RPM
 
-RPM = np.pi / 30.0  # rad/s per rpm
 HERE = Path(__file__).parent
 
 #: Fixed table sizes of the FMUs; must equal the constants in modelica/Driveline/package.mo.
@@ -137,22 +137,22 @@ def _flatten(name: str, values: np.ndarray) -> dict[str, float]:
 
 def _engine_parameters(spec: VehicleSpec) -> dict[str, float]:
     torque = _padded(spec, "engine.torque_map",
-                     [("pedal", MAX_PEDAL_POINTS, 1.0), ("speed_rpm", MAX_SPEED_POINTS, RPM)],
+                     [("pedal", MAX_PEDAL_POINTS, 1.0), ("speed_rpm", MAX_SPEED_POINTS, RAD_S_PER_RPM)],
                      "torque_Nm")
     fuel = _padded(spec, "engine.fuel_map",
-                   [("speed_rpm", MAX_SPEED_POINTS, RPM), ("torque_Nm", MAX_FUEL_TORQUE_POINTS, 1.0)],
+                   [("speed_rpm", MAX_SPEED_POINTS, RAD_S_PER_RPM), ("torque_Nm", MAX_FUEL_TORQUE_POINTS, 1.0)],
                    "fuel_rate_g_per_s", 1e-3)
     get = spec.get
     return {
         "inertia": float(get("engine.inertia_kg_m2")),
         "impellerInertia": float(get("engine.impeller_inertia_kg_m2")),
-        "initialSpeed": float(get("engine.initial_speed_rpm")) * RPM,
-        "idleSpeed": float(get("engine.idle_speed_rpm")) * RPM,
-        "idleGovernorGain": float(get("engine.idle_governor_gain_per_rpm")) / RPM,
-        "revLimit": float(get("engine.rev_limit_rpm")) * RPM,
-        "revLimitBand": float(get("engine.rev_limit_band_rpm")) * RPM,
-        "speedMin": float(get("engine.speed_min_rpm")) * RPM,
-        "speedMax": float(get("engine.speed_max_rpm")) * RPM,
+        "initialSpeed": float(get("engine.initial_speed_rpm")) * RAD_S_PER_RPM,
+        "idleSpeed": float(get("engine.idle_speed_rpm")) * RAD_S_PER_RPM,
+        "idleGovernorGain": float(get("engine.idle_governor_gain_per_rpm")) / RAD_S_PER_RPM,
+        "revLimit": float(get("engine.rev_limit_rpm")) * RAD_S_PER_RPM,
+        "revLimitBand": float(get("engine.rev_limit_band_rpm")) * RAD_S_PER_RPM,
+        "speedMin": float(get("engine.speed_min_rpm")) * RAD_S_PER_RPM,
+        "speedMax": float(get("engine.speed_max_rpm")) * RAD_S_PER_RPM,
         **_flatten("torqueMapPedal", torque["grids"][0]),
         **_flatten("torqueMapSpeed", torque["grids"][1]),
         **_flatten("torqueMap", torque["values"]),

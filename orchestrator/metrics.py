@@ -11,7 +11,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-KMH = 1.0 / 3.6  #: m/s per km/h
+from orchestrator.units import MS_PER_KMH
+
 DIESEL_DENSITY_KG_PER_L = 0.832  #: paper, Appendix A
 
 
@@ -32,7 +33,7 @@ def rms_speed_error_kmh(t: np.ndarray, v: np.ndarray, v_ref: np.ndarray) -> floa
     """
     t, v, v_ref = _arrays(t, v, v_ref)
     error = v - v_ref
-    return float(math.sqrt(np.trapezoid(error**2, t) / (t[-1] - t[0])) / KMH)
+    return float(math.sqrt(np.trapezoid(error**2, t) / (t[-1] - t[0])) / MS_PER_KMH)
 
 
 def fuel_mass_kg(t: np.ndarray, fuel_mass_flow: np.ndarray) -> float:

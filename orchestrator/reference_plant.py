@@ -13,8 +13,9 @@ the co-simulation, stepped by the same master at the same instants, so a referen
 differs from a co-simulation run only by the coupling of the plant blocks.
 
 Its ports are named ``block.port`` (``engine.pedal``, ``vehicle.speed``) under the component
-name ``plant``; ``outer_connection`` and ``unprefixed`` translate names in and out, so the
-result carries the same signal names as a co-simulation run.
+name ``plant``; ``outer_connection`` translates the car's connections in, and the experiment
+drops the name ``plant`` from its results (``prefixed = False``), so a reference result carries
+the same signal names as a co-simulation run.
 """
 
 from __future__ import annotations
@@ -26,7 +27,6 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from orchestrator.component import Port, PythonBlock
-from orchestrator.results import Result
 from orchestrator.system import Connection, Signal
 
 NAME = "plant"
@@ -157,7 +157,11 @@ class ReferencePlant(PythonBlock):
 
     ``step(t, h)`` integrates ``x' = F(x, u, p)`` from ``t`` to ``t + h`` with the inputs held;
     the outputs are ``G(x, u, p)`` at the current state and inputs (some feed through).
+    Its ports are named as the co-simulation's signals (``vehicle.speed``), so results drop
+    the block's own name (``prefixed = False``).
     """
+
+    prefixed = False
 
     def __init__(self, plant: MonolithicPlant, parameters: Mapping[str, Mapping[str, float]],
                  method: str = METHOD, rtol: float = RTOL, atol: float = ATOL, name: str = NAME):
@@ -213,13 +217,3 @@ class ReferencePlant(PythonBlock):
     def outer_signal(self, signal: str) -> str:
         """``vehicle.speed`` -> ``plant.vehicle.speed`` for the plant's signals; others unchanged."""
         return f"{self.name}.{signal}" if Signal.parse(signal).component in self.plant.models else signal
-
-    def unprefixed(self, result: Result) -> Result:
-        """The result with the plant's signals renamed as in a co-simulation run (``vehicle.speed``)."""
-        prefix = f"{self.name}."
-
-        def rename(name: str) -> str:
-            return name[len(prefix):] if name.startswith(prefix) else name
-
-        return Result(result.signals.rename(columns=rename), {rename(k): v for k, v in result.units.items()},
-                      result.metadata)

@@ -6,20 +6,22 @@ of pedal breakpoints, so both tables are resampled onto the union of the two set
 because the lines are piecewise linear between their own breakpoints. The sentinels
 ("never": upshift from 4th at 1 000 000 mph, downshift from 1st at 0 mph) have no line.
 
-``python -m orchestrator.vehicles.autotrans`` writes ``data/autotrans_schedule.toml``.
+``python -m orchestrator.schedules.autotrans`` writes ``data/autotrans_schedule.toml``.
 """
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from orchestrator.schedules import ShiftSchedule, write_schedule
+from orchestrator.units import MS_PER_MPH
 
-DATA_DIR = Path(__file__).parent / "data"
-MPH = 0.44704  #: m/s per mph
+#: the example's tables ship with the vehicle data
+DATA_DIR = Path(str(resources.files("orchestrator.vehicles") / "data"))
 
 
 def schedule_from_tables(upshift_csv: Path = DATA_DIR / "upshift_schedule.csv",
@@ -31,7 +33,7 @@ def schedule_from_tables(upshift_csv: Path = DATA_DIR / "upshift_schedule.csv",
     gears = list(up.columns)
 
     def resampled(table: pd.DataFrame, gear: int) -> np.ndarray:
-        return np.interp(throttle, table.index, table[gear]) * MPH
+        return np.interp(throttle, table.index, table[gear]) * MS_PER_MPH
 
     upshift = [resampled(up, gear) for gear in gears[:-1]]  # from gear n to n + 1
     downshift = [resampled(down, gear) for gear in gears[1:]]  # from gear n + 1 to n

@@ -14,26 +14,22 @@ held over the step before, so at a shift instant the torques are logged one char
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from orchestrator.component import Component
-from orchestrator.cycles.manoeuvre import LBF_FT
 from orchestrator.results import Result
+from orchestrator.units import MS_PER_MPH, NM_PER_LBF_FT, RPM_PER_RAD_S
 
-RPM_PER_RAD_S = 30.0 / math.pi
-MPH = 0.44704  #: m/s per mph
 BLOCKS = ("inputs", "shift")  #: the discrete Python blocks of the open-loop car
 
 #: column -> (signal, factor from SI, unit)
 US_COLUMNS = {
     "engine_speed_rpm": ("engine.speed", RPM_PER_RAD_S, "rpm"),
-    "vehicle_speed_mph": ("vehicle.speed", 1.0 / MPH, "mph"),
+    "vehicle_speed_mph": ("vehicle.speed", 1.0 / MS_PER_MPH, "mph"),
     "gear": ("shift.gear", 1.0, "1"),
     "throttle_pct": ("inputs.pedal", 100.0, "%"),
-    "impeller_torque_lbf_ft": ("converter.impellerTorque", 1.0 / LBF_FT, "lbf.ft"),
-    "output_torque_lbf_ft": ("vehicle.outputTorque", 1.0 / LBF_FT, "lbf.ft"),
+    "impeller_torque_lbf_ft": ("converter.impellerTorque", 1.0 / NM_PER_LBF_FT, "lbf.ft"),
+    "output_torque_lbf_ft": ("vehicle.outputTorque", 1.0 / NM_PER_LBF_FT, "lbf.ft"),
     "transmission_speed_rpm": ("vehicle.outputSpeed", RPM_PER_RAD_S, "rpm"),
 }
 

@@ -1,0 +1,64 @@
+"""The configuration types of runs and designs, with every default in one place.
+
+Light on purpose (no numpy, no FMUs): the command line takes its defaults from here without
+loading the simulation, and a configuration is a plain value that a sweep can store and send.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from orchestrator.export import FMU_DIR
+
+ALGORITHMS = ("gauss-seidel", "jacobi")  #: the master's co-simulation algorithms
+DESIGN_METHODS = ("dynamic", "economy")  #: paper III.A best acceleration, III.B best fuel economy
+DOWNSHIFT_RULES = ("robust", "per-pedal")  #: how the buffer zone of eq. (17) sets the downshift lines
+WOT_MAX_DURATION_S = 60.0  #: the wide-open-throttle test ends at 100 km/h, or at the latest here
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything a drive-cycle run depends on."""
+
+    vehicle: str = "paper"
+    cycle: str = "ECE-15"
+    schedule: str = "default"
+    step_size: float = 0.01  # s, macro step
+    algorithm: str = "gauss-seidel"
+    fmu_dir: str = str(FMU_DIR)
+    #: component name -> FMU path replacing ours
+    fmus: dict[str, str] = field(default_factory=dict)
+    driver: dict[str, float] = field(default_factory=dict)  # DriverParameters overrides
+    shift: dict[str, float] = field(default_factory=dict)  # ShiftControllerParameters overrides
+    #: manoeuvre file (time_s,throttle_pct,brake) or shipped name: open loop, no cycle or driver
+    inputs: str | None = None
+    #: the monolithic reference plant (solve_ivp) instead of the FMUs
+    reference: bool = False
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class DesignOptions:
+    """How to design a schedule: ``method`` (one of ``DESIGN_METHODS``), the pedal grid step (%),
+    the buffer zone A of eq. (17) (1), the downshift rule, whether over pedal x acceleration
+    (economy only), and an Engine FMU to probe the maps from instead of the vehicle spec."""
+
+    method: str = "dynamic"
+    pedal_step_pct: float = 10.0
+    buffer_zone: float = 0.4
+    downshift: str = "robust"
+    three_parameter: bool = False
+    engine_fmu: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.method not in DESIGN_METHODS:
+            raise ValueError(f"design method must be one of {', '.join(DESIGN_METHODS)}, not {self.method!r}")
+        if self.downshift not in DOWNSHIFT_RULES:
+            raise ValueError(f"downshift rule must be one of {', '.join(DOWNSHIFT_RULES)}, not {self.downshift!r}")
+        if not 0 < self.pedal_step_pct <= 100:
+            raise ValueError(f"pedal step must lie in (0, 100] %, got {self.pedal_step_pct:g}")
+        if self.three_parameter and self.method != "economy":
+            raise ValueError("a three-parameter schedule is designed by the economy method only")

@@ -1,0 +1,95 @@
+"""The one way into the master: an experiment (times, step, recording, stop conditions) run on a system.
+
+Every caller that simulates (car runs closed and open loop, the reference plant, WOT, the
+design and reproduction studies, benchmarks, ``driveline simulate`` and SSP systems) goes
+through ``run_experiment``. It owns what they all need alike: the stop time aligned to the
+macro step, the identities of the FMUs that ran, the wall time, progress, and the names of
+components whose signals go by their port names alone (``Component.prefixed``).
+"""
+
+from __future__ import annotations
+
+import time as clock
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from orchestrator.master import Master, SimulationError, StopCondition
+from orchestrator.results import Result
+from orchestrator.system import System
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """How to run a system: from ``start_time`` to ``stop_time`` (s) with macro step ``step_size`` (s).
+
+    ``stop_time`` is moved to the nearest multiple of ``step_size`` after the start. ``record``
+    names the signals to keep (default: every output); ``stop_when`` ends the run early, at the
+    first macro step after which any condition holds. ``progress``: ``None`` shows a bar only
+    when stderr is a terminal.
+    """
+
+    stop_time: float
+    start_time: float = 0.0
+    step_size: float = 0.01
+    algorithm: str = "gauss-seidel"
+    record: Sequence[str] | None = None
+    record_every: int = 1
+    stop_when: Sequence[StopCondition] = ()
+    progress: bool | None = None
+
+    @property
+    def aligned_stop_time(self) -> float:
+        """``stop_time`` moved to the nearest whole number of macro steps after ``start_time``."""
+        steps = round((self.stop_time - self.start_time) / self.step_size)
+        return self.start_time + steps * self.step_size
+
+
+def run_experiment(system: System, experiment: Experiment, metadata: Mapping[str, Any] | None = None) -> Result:
+    """Run ``experiment`` on ``system``; the result's metadata gains ``metadata``, ``fmus`` and ``wall_time_s``.
+
+    Raises ``SimulationError`` with the partial result, named like a complete one.
+    """
+    names = _SignalNames(system)
+    master = Master(
+        system,
+        step_size=experiment.step_size,
+        algorithm=experiment.algorithm,
+        record=None if experiment.record is None else [names.inner(name) for name in experiment.record],
+        record_every=experiment.record_every,
+        stop_when=[StopCondition(names.inner(c.signal), c.threshold, c.direction) for c in experiment.stop_when],
+        progress=experiment.progress,
+    )
+    identities = {name: identity for name, c in system.components.items() if (identity := c.identity()) is not None}
+    started = clock.perf_counter()
+    try:
+        result = master.run(experiment.aligned_stop_time, experiment.start_time,
+                            {**(metadata or {}), "fmus": identities})
+    except SimulationError as error:
+        error.partial_result = names.outer(error.partial_result)
+        raise
+    result.metadata["wall_time_s"] = clock.perf_counter() - started
+    return names.outer(result)
+
+
+class _SignalNames:
+    """Signal names as callers write them: a component with ``prefixed = False`` drops its name."""
+
+    def __init__(self, system: System):
+        self.hidden = {name: {p.name for p in (*c.inputs, *c.outputs)}
+                       for name, c in system.components.items() if not c.prefixed}
+
+    def inner(self, name: str) -> str:
+        """``vehicle.speed`` -> ``plant.vehicle.speed`` when a non-prefixed ``plant`` has that port."""
+        return next((f"{component}.{name}" for component, ports in self.hidden.items() if name in ports), name)
+
+    def outer(self, result: Result) -> Result:
+        if not self.hidden:
+            return result
+        prefixes = tuple(f"{component}." for component in self.hidden)
+
+        def rename(name: str) -> str:
+            return next((name[len(p):] for p in prefixes if name.startswith(p)), name)
+
+        return Result(result.signals.rename(columns=rename), {rename(k): v for k, v in result.units.items()},
+                      result.metadata)

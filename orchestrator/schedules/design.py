@@ -1,0 +1,83 @@
+"""A schedule for a vehicle by name, and the design of one by the paper's methods.
+
+``schedule_for`` is how every command turns a ``--schedule`` word into a schedule: the vehicle's
+own, a built-in name, a file, or a method designed for the vehicle now. ``design_schedule``
+designs by ``DesignOptions`` (method, pedal grid, buffer zone, downshift rule, engine maps).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.config import DesignOptions
+from orchestrator.schedules.acceleration import design_dynamic
+from orchestrator.schedules.economy import design_economy, design_economy_3p
+from orchestrator.schedules.engine_maps import engine_maps_from_spec, probe_engine_fmu
+from orchestrator.schedules.locked_driveline import LockedDriveline
+from orchestrator.schedules.schedule import ShiftSchedule
+from orchestrator.schedules.shift_points import CROSSING, HIGHER_GEAR_LOWEST, ShiftDesign
+from orchestrator.schedules.three_parameter import ThreeParameterSchedule, load_any_schedule
+from orchestrator.units import KMH_PER_MS
+from orchestrator.vehicles import VehicleSpec
+
+#: schedule names designed for the vehicle when asked for: name -> (method, three_parameter)
+DESIGNED = {"dynamic": ("dynamic", False), "economy": ("economy", False), "economy_3p": ("economy", True)}
+#: probe points over engine speed when the maps come from an Engine FMU
+PROBED_SPEEDS = 16
+
+def design_pedal_grid(options: DesignOptions) -> np.ndarray:
+    """The pedal grid (1), 0 to 1 in steps of ``options.pedal_step_pct``, 1 always included."""
+    return np.unique(np.append(np.arange(0.0, 100.0, options.pedal_step_pct), 100.0)) / 100.0
+
+
+def design_schedule(vehicle: VehicleSpec, options: DesignOptions = DesignOptions()) -> ShiftDesign:
+    """Design a schedule for ``vehicle``; the engine maps come from its spec or the probed ``engine_fmu``."""
+    engine = None
+    if options.engine_fmu:
+        spec_maps = engine_maps_from_spec(vehicle)
+        speed = np.linspace(spec_maps.idle_speed, spec_maps.top_speed, PROBED_SPEEDS)
+        engine = probe_engine_fmu(options.engine_fmu, {}, spec_maps.torque_pedal, speed,
+                                  spec_maps.idle_speed, spec_maps.top_speed)
+    driveline = LockedDriveline.from_spec(vehicle, engine)
+    settings = {"pedal": design_pedal_grid(options), "buffer_zone": options.buffer_zone, "downshift": options.downshift}
+    if options.method == "dynamic":
+        return design_dynamic(driveline, **settings)
+    return (design_economy_3p if options.three_parameter else design_economy)(driveline, **settings)
+
+
+def schedule_for(vehicle: VehicleSpec, name: str) -> ShiftSchedule | ThreeParameterSchedule:
+    """The schedule ``name`` means for ``vehicle``.
+
+    ``default``: the vehicle's own (``[shift_controller] schedule``), else the built-in default;
+    ``dynamic``, ``economy``, ``economy_3p``: designed for ``vehicle`` now (unless a file of that
+    name exists); otherwise a built-in name or a schedule file of either kind.
+    """
+    own = vehicle.data.get("shift_controller", {}).get("schedule")
+    if name == "default" and own:
+        return load_any_schedule(vehicle.path.parent / own)
+    if name in DESIGNED and not Path(name).is_file():
+        method, three_parameter = DESIGNED[name]
+        return design_schedule(vehicle, DesignOptions(method, three_parameter=three_parameter)).schedule
+    return load_any_schedule(name)
+
+
+def upshift_table(design: ShiftDesign) -> str:
+    """The upshift speeds (km/h) per pedal (%) of each pair, with how each point came about.
+
+    A three-parameter design shows its lowest acceleration.
+    """
+    schedule = design.schedule
+    three_parameter = isinstance(schedule, ThreeParameterSchedule)
+    upshift = schedule.upshift[:, 0] if three_parameter else schedule.upshift
+    cases = design.cases[:, 0] if three_parameter else design.cases
+    marks = {CROSSING: "x", HIGHER_GEAR_LOWEST: "l"}
+    lines = ["upshift speeds (km/h) per pedal (%)"
+             + (f" at {schedule.acceleration[0]:g} m/s2" if three_parameter else ""),
+             "pair  " + " ".join(f"{p * 100:6.0f}" for p in schedule.pedal)]
+    for i, line in enumerate(upshift):
+        lines.append(f"{i + 1}->{i + 2}  " + " ".join(f"{v * KMH_PER_MS:6.1f}" for v in line)
+                     + "   [" + "".join(marks.get(c, "t") for c in cases[i]) + "]")
+    lines.append("x: curves cross, l: higher gear's lowest speed, t: lower gear's top speed")
+    return "\n".join(lines)
