@@ -149,7 +149,10 @@ class Master:
         self._record_index = np.array([self._slot(Signal.parse(n), drivers) for n in self.recorded], dtype=np.intp)
         self.stop_when = tuple(stop_when)
         for condition in self.stop_when:
-            system.port(condition.signal)  # names the signal if it does not exist
+            try:
+                system.port(condition.signal)
+            except SystemDescriptionError as error:
+                raise SystemDescriptionError(f"stop condition {condition}: {error}") from None
         self._stops = [(self._slot(Signal.parse(c.signal), drivers), 1.0 if c.direction == "rising" else -1.0,
                         c.threshold if c.direction == "rising" else -c.threshold) for c in self.stop_when]
 

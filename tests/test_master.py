@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from orchestrator.component import Port, PythonBlock
-from orchestrator.master import Master, SimulationError
+from orchestrator.master import Master, SimulationError, StopCondition
 from orchestrator.results import read_result
 from orchestrator.system import System, SystemDescriptionError
 
@@ -306,3 +306,28 @@ def test_a_non_finite_signal_stops_the_run_naming_component_variable_and_time():
         Master(system, step_size=0.1).run(stop_time=1.0)
     partial = failure.value.partial_result
     assert list(partial.signals["time"]) == pytest.approx([0.0, 0.1, 0.2]) and not partial.complete
+
+
+def test_a_stop_condition_ends_the_run_at_the_first_step_where_it_holds():
+    # y = t rises through 0.35 within the step ending at 0.4 s (h = 0.1): that row is the last
+    master = Master(System([Clock("clock")]), step_size=0.1, record_every=3,
+                    stop_when=[StopCondition("clock.y", 0.35)])
+    result = master.run(10.0)
+    assert result.signals["time"].tolist() == pytest.approx([0.0, 0.3, 0.4])
+    assert result.complete and result.metadata["config"]["stop_when"] == ["clock.y >= 0.35"]
+
+
+def test_a_falling_stop_condition_and_one_that_never_holds():
+    # x = 1 - t falls to 0.4 or below first after the step ending at 0.75 s; x >= 2 never holds
+    falling = Master(System([Constant("c", -1.0), Integrator("x", 1.0)], ["c.y -> x.u"]), step_size=0.25,
+                     stop_when=[StopCondition("x.x", 2.0), StopCondition("x.x", 0.4, "falling")])
+    assert falling.run(5.0).signals["time"].iloc[-1] == pytest.approx(0.75)
+    never = Master(System([Clock("clock")]), step_size=0.5, stop_when=[StopCondition("clock.y", -1.0, "falling")])
+    assert never.run(2.0).signals["time"].iloc[-1] == pytest.approx(2.0)
+
+
+def test_a_stop_condition_names_an_unknown_signal_and_a_wrong_direction():
+    with pytest.raises(SystemDescriptionError, match="stop condition clock.z >= 1: .*no port 'z'"):
+        Master(System([Clock("clock")]), stop_when=[StopCondition("clock.z", 1.0)])
+    with pytest.raises(ValueError, match="rising, falling"):
+        StopCondition("clock.y", 1.0, "up")

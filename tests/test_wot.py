@@ -114,3 +114,10 @@ def test_converter_decouples_the_heavy_engine():
     event.terminal = True
     locked_time = solve_ivp(locked, (0, 100), [0.0], events=event, max_step=0.05).t_events[0][0]
     assert wot_test(spec, schedule, duration_s=35.0).time_0_97_s < 0.8 * locked_time
+
+
+def test_the_test_ends_at_the_macro_step_that_reaches_100_kmh():
+    spec = load_vehicle("paper")
+    result = wot_test(spec, design_dynamic(LockedDriveline.from_spec(spec)).schedule)
+    assert result.speed[-1] >= 100 * KMH > result.speed[-2]
+    assert result.time[-2] < result.time_0_100_s <= result.time[-1] < 60.0
