@@ -122,14 +122,13 @@ def command_design(args: argparse.Namespace) -> int:
     from orchestrator.schedules import write_schedule
     from orchestrator.schedules.design import design_schedule, upshift_table
     from orchestrator.schedules.plots import plot_schedule
-    from orchestrator.schedules.three_parameter import write_three_parameter_schedule
     from orchestrator.vehicles import load_vehicle
 
     options = DesignOptions(args.method, args.pedal_step, args.buffer, args.downshift, args.three_parameter,
                             args.engine_fmu)
     design = design_schedule(load_vehicle(args.vehicle), options)
     out = Path(args.out)
-    (write_three_parameter_schedule if args.three_parameter else write_schedule)(design.schedule, out)
+    write_schedule(design.schedule, out)
     plot = plot_schedule(design.schedule, out.with_suffix(".png"))
     print(f"{args.method} schedule for {args.vehicle}: {upshift_table(design)}")
     print(f"wrote {out} and {plot}")

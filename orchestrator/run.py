@@ -35,7 +35,6 @@ from orchestrator.plots import plot_drive_cycle
 from orchestrator.results import Result
 from orchestrator.schedules import ShiftSchedule
 from orchestrator.schedules.design import schedule_for
-from orchestrator.schedules.three_parameter import ThreeParameterSchedule
 from orchestrator.system import System
 from orchestrator.vehicles import VehicleSpec, VehicleSpecError, load_vehicle, plant_parameters
 
@@ -72,7 +71,7 @@ OPEN_LOOP_CONNECTIONS = (
     "shift.gear -> vehicle.gear",
 )
 
-#: a three-parameter schedule (pedal x acceleration) makes the shift controller read the acceleration
+#: wired when the shift controller reads the acceleration (its schedule depends on it)
 ACCELERATION_CONNECTION = "vehicle.acceleration -> shift.vehicleAcceleration"
 
 CONNECTIONS = CLOSED_LOOP_CONNECTIONS + PLANT_CONNECTIONS
@@ -118,30 +117,28 @@ def fmu_paths(config: RunConfig) -> dict[str, Path]:
     return {name: Path(config.fmus.get(name, Path(config.fmu_dir) / file)) for name, file in PLANT_FMUS.items()}
 
 
-Schedule = ShiftSchedule | ThreeParameterSchedule
-
-
-def build_car(config: RunConfig, vehicle: VehicleSpec, cycle: DriveCycle, schedule: Schedule,
+def build_car(config: RunConfig, vehicle: VehicleSpec, cycle: DriveCycle, schedule: ShiftSchedule,
               driver: Driver | None = None) -> tuple[System, ShiftController]:
     """The system of the car driving ``cycle``: Python driver and shift controller, plant FMUs."""
     shift = shift_controller(config, vehicle, schedule)
     controllers = [CycleSource(cycle), driver or Driver(DriverParameters(**config.driver)), shift]
-    return _assemble(config, vehicle, controllers, _with_acceleration(CLOSED_LOOP_CONNECTIONS, schedule)), shift
+    return _assemble(config, vehicle, controllers, _with_acceleration(CLOSED_LOOP_CONNECTIONS, shift)), shift
 
 
 def build_open_loop_car(config: RunConfig, vehicle: VehicleSpec, manoeuvre: Manoeuvre,
-                        schedule: Schedule) -> tuple[System, ShiftController]:
+                        schedule: ShiftSchedule) -> tuple[System, ShiftController]:
     """The system of the car playing ``manoeuvre``: throttle and brake in, shift controller, plant."""
     shift = shift_controller(config, vehicle, schedule)
     inputs = ManoeuvreSource(manoeuvre, float(vehicle.get("body.wheel_radius_m")))
-    return _assemble(config, vehicle, [inputs, shift], _with_acceleration(OPEN_LOOP_CONNECTIONS, schedule)), shift
+    return _assemble(config, vehicle, [inputs, shift], _with_acceleration(OPEN_LOOP_CONNECTIONS, shift)), shift
 
 
-def _with_acceleration(connections: tuple[str, ...], schedule: Schedule) -> tuple[str, ...]:
-    return (*connections, ACCELERATION_CONNECTION) if isinstance(schedule, ThreeParameterSchedule) else connections
+def _with_acceleration(connections: tuple[str, ...], shift: ShiftController) -> tuple[str, ...]:
+    """``connections`` plus the vehicle acceleration for a shift controller with that input."""
+    return (*connections, ACCELERATION_CONNECTION) if "vehicleAcceleration" in shift.input_names() else connections
 
 
-def shift_controller(config: RunConfig, vehicle: VehicleSpec, schedule: Schedule) -> ShiftController:
+def shift_controller(config: RunConfig, vehicle: VehicleSpec, schedule: ShiftSchedule) -> ShiftController:
     """The shift controller with the vehicle's ``[shift_controller]`` settings, then ``config.shift``.
 
     ``sample_time_s`` there is the chart's period (``None``: every macro step); the other keys
@@ -194,7 +191,7 @@ def run_cycle(config: RunConfig) -> RunOutput:
     return drive(vehicle, load_cycle(config.cycle), schedule, config)
 
 
-def drive(vehicle: VehicleSpec, cycle: DriveCycle, schedule: Schedule, config: RunConfig | None = None,
+def drive(vehicle: VehicleSpec, cycle: DriveCycle, schedule: ShiftSchedule, config: RunConfig | None = None,
           driver: Component | None = None, duration_s: float | None = None,
           stop_when: Sequence[StopCondition] = ()) -> RunOutput:
     """Drive ``cycle`` (for ``duration_s``, default its duration) with ``schedule`` in closed loop.
@@ -210,7 +207,7 @@ def drive(vehicle: VehicleSpec, cycle: DriveCycle, schedule: Schedule, config: R
     return RunOutput(result, list(shift.events), vehicle.fuel_density_kg_per_l)
 
 
-def _run_open_loop(config: RunConfig, vehicle: VehicleSpec, schedule: Schedule) -> RunOutput:
+def _run_open_loop(config: RunConfig, vehicle: VehicleSpec, schedule: ShiftSchedule) -> RunOutput:
     manoeuvre = load_manoeuvre(config.inputs)
     system, shift = build_open_loop_car(config, vehicle, manoeuvre, schedule)
     period = chart_period(shift, config.step_size)

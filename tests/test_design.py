@@ -21,9 +21,8 @@ from orchestrator.schedules.economy import (
 from orchestrator.schedules.engine_maps import engine_maps_from_spec, probe_engine_fmu
 from orchestrator.schedules.locked_driveline import LockedDriveline
 from orchestrator.schedules.shift_points import CROSSING, HIGHER_GEAR_LOWEST
-from orchestrator.schedules.three_parameter import (
-    ThreeParameterSchedule, load_any_schedule, read_three_parameter_schedule, write_three_parameter_schedule,
-)
+from orchestrator.schedules.files import load_schedule, read_schedule, write_schedule
+from orchestrator.schedules.schedule import ShiftSchedule
 from orchestrator.units import RAD_S_PER_RPM as RPM
 from orchestrator.vehicles import VehicleSpec, load_vehicle
 
@@ -171,7 +170,7 @@ def test_designs_pass_the_schedule_checks(car, options):
 
 def test_robust_downshift_is_the_buffer_zone_against_the_lowest_upshift(car):
     schedule = design_dynamic(car, buffer_zone=0.42).schedule
-    assert schedule.downshift == pytest.approx(0.58 * schedule.upshift.min(axis=1, keepdims=True)
+    assert schedule.downshift == pytest.approx(0.58 * schedule.upshift.min(axis=2, keepdims=True)
                                                * np.ones_like(schedule.upshift))
     literal = design_dynamic(car, buffer_zone=0.42, downshift="per-pedal").schedule
     assert literal.downshift == pytest.approx(0.58 * literal.upshift)
@@ -190,32 +189,32 @@ def test_any_number_of_gears(spec, ratios):
 
 def test_three_parameter_file_round_trip(car, tmp_path):
     schedule = design_economy_3p(car).schedule
-    path = write_three_parameter_schedule(schedule, tmp_path / "e3.toml")
-    back = load_any_schedule(path)
-    assert isinstance(back, ThreeParameterSchedule)
+    path = write_schedule(schedule, tmp_path / "e3.toml")
+    back = load_schedule(path)
+    assert back.depends_on_acceleration
     assert back.upshift == pytest.approx(schedule.upshift, abs=1e-8)
     assert back.downshift == pytest.approx(schedule.downshift, abs=1e-8)
     assert back.acceleration == pytest.approx(schedule.acceleration)
     text = path.read_text().replace("acceleration_m_s2 = [0.0,", "acceleration_m_s2 = [0.5,")
     (tmp_path / "bad.toml").write_text(text)
     with pytest.raises(ScheduleError, match="strictly increasing"):
-        read_three_parameter_schedule(tmp_path / "bad.toml")
+        read_schedule(tmp_path / "bad.toml")
 
 
 def test_three_parameter_look_up_interpolates_between_slices():
     up = np.array([[[10.0, 20.0], [30.0, 40.0]]]) * KMH  # one pair, a = 0 and 1 m/s2, pedal 0 and 1
-    schedule = ThreeParameterSchedule("t", [0.0, 1.0], [0.0, 1.0], up, 0.6 * up)
+    schedule = ShiftSchedule("t", [0.0, 1.0], up, 0.6 * up, acceleration=[0.0, 1.0])
     assert schedule.upshift_speed(1, 0.5, 0.5) == pytest.approx(25 * KMH)
     assert schedule.upshift_speed(1, 0.5, 3.0) == pytest.approx(35 * KMH)  # held above the grid
     assert schedule.downshift_speed(2, 0.0, -1.0) == pytest.approx(6 * KMH)  # held below
-    assert schedule.at(0.5).upshift == pytest.approx(np.array([[20 * KMH, 30 * KMH]]))
+    assert schedule.at(0.5).upshift == pytest.approx(np.array([[[20 * KMH, 30 * KMH]]]))
 
 
 def test_shift_controller_reads_acceleration_only_with_a_three_parameter_schedule(car):
     plain = ShiftController(design_economy(car).schedule)
     assert plain.input_names() == ["vehicleSpeed", "pedal"]
     up = np.array([[[10.0, 10.0], [30.0, 30.0]]]) * KMH
-    controller = ShiftController(ThreeParameterSchedule("t", [0.0, 1.0], [0.0, 1.0], up, 0.5 * up))
+    controller = ShiftController(ShiftSchedule("t", [0.0, 1.0], up, 0.5 * up, acceleration=[0.0, 1.0]))
     assert controller.input_names() == ["vehicleSpeed", "pedal", "vehicleAcceleration"]
     controller.initialize(0.0)
     for _ in range(20):  # 20 km/h: above the 1->2 line at 0 m/s2 (10 km/h), below it at 1 m/s2 (30)

@@ -92,7 +92,7 @@ def test_time_to_97_agrees_with_an_independent_converter_model(design):
     spec = load_vehicle("paper")
     schedule = design(LockedDriveline.from_spec(spec)).schedule
     result = wot_test(spec, schedule, duration_s=35.0)
-    reference = reference_time_to(spec, schedule.upshift[:, -1], 97 * KMH)
+    reference = reference_time_to(spec, schedule.upshift[:, 0, -1], 97 * KMH)
     assert result.time_0_97_s == pytest.approx(reference, rel=0.005)  # measured: 0.01 %
     assert result.time_0_97_s < result.time_0_100_s and result.distance_0_97_m < result.distance_0_100_m
     assert result.distance_0_97_m == pytest.approx(np.interp(result.time_0_97_s, result.time, result.distance))
@@ -104,7 +104,7 @@ def test_converter_decouples_the_heavy_engine():
     spec = load_vehicle("paper")
     car = LockedDriveline.from_spec(spec)
     schedule = design_dynamic(car).schedule
-    upshift = schedule.upshift[:, -1]
+    upshift = schedule.upshift[:, 0, -1]
 
     def locked(t, y):
         gear = 1 + int(np.count_nonzero(y[0] > upshift))

@@ -26,7 +26,6 @@ from orchestrator.schedules.acceleration import acceleration_curves, design_dyna
 from orchestrator.schedules.economy import design_economy, design_economy_3p
 from orchestrator.schedules.locked_driveline import LockedDriveline
 from orchestrator.schedules.plots import plot_acceleration_curves, plot_schedule
-from orchestrator.schedules.three_parameter import write_three_parameter_schedule
 from orchestrator.units import KMH_PER_MS
 from orchestrator.vehicles import VehicleSpec, load_vehicle
 
@@ -100,8 +99,7 @@ def reproduce(out_dir: str | Path, vehicle_name: str = "paper") -> dict:
     designed = designs(vehicle)
     driveline = LockedDriveline.from_spec(vehicle)
     for name, design in designed.items():
-        write = write_schedule if name != "economy_3p" else write_three_parameter_schedule
-        write(design.schedule, out / f"{name}.toml")
+        write_schedule(design.schedule, out / f"{name}.toml")
     plot_acceleration_curves(acceleration_curves(driveline), figures / "fig2_acceleration_curves.png")
     plot_schedule(designed["dynamic"].schedule, figures / "fig3_dynamic_schedule.png",
                   "Designed schedule, best acceleration (upshift solid, downshift dashed)")
@@ -141,7 +139,7 @@ def reproduce(out_dir: str | Path, vehicle_name: str = "paper") -> dict:
         "cycle": {"name": cycle.name, "duration_s": cycle.duration_s, "distance_km": cycle.distance_m / 1000},
         "paper_cycle": PAPER_CYCLE,
         "rotating_mass_factor": [driveline.rotating_mass_factor(g) for g in range(1, driveline.gears + 1)],
-        "upshift_at_full_pedal_kmh": {name: (d.schedule.upshift[:, -1] * KMH_PER_MS).tolist()
+        "upshift_at_full_pedal_kmh": {name: (d.schedule.upshift[:, 0, -1] * KMH_PER_MS).tolist()
                                       for name, d in designed.items() if name != "economy_3p"},
         "upshift_cases": {name: _case_counts(d) for name, d in designed.items()},
     }

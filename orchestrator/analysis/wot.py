@@ -23,7 +23,6 @@ from orchestrator.master import StopCondition
 from orchestrator.config import RunConfig
 from orchestrator.run import drive
 from orchestrator.schedules import ShiftSchedule
-from orchestrator.schedules.three_parameter import ThreeParameterSchedule
 from orchestrator.units import MS_PER_KMH
 from orchestrator.vehicles import VehicleSpec
 
@@ -81,7 +80,7 @@ def crossing(time: np.ndarray, speed: np.ndarray, distance: np.ndarray, target: 
             float(distance[k - 1] + weight * (distance[k] - distance[k - 1])))
 
 
-def wot_test(vehicle: VehicleSpec, schedule: ShiftSchedule | ThreeParameterSchedule,
+def wot_test(vehicle: VehicleSpec, schedule: ShiftSchedule,
              config: RunConfig | None = None, duration_s: float = WOT_MAX_DURATION_S) -> WotResult:
     """Floor the pedal from standstill with ``schedule`` until the last target speed, at most ``duration_s`` (s)."""
     cycle = DriveCycle("WOT", np.array([0.0, duration_s]), np.zeros(2))

@@ -18,9 +18,9 @@ soon as the condition lapses. Normal shifts change one gear at a time. Overridin
   the current speed (several gears at once if need be). Re-armed when the pedal drops below
   ``kickdown_pedal`` again.
 
-With a ``ThreeParameterSchedule`` (lines over pedal x acceleration, paper section III) the block
-gets a third input, ``vehicleAcceleration`` (m/s2), and looks the lines up at the current pedal
-and acceleration; with a plain ``ShiftSchedule`` it has the two inputs above only.
+The lines are looked up at the current pedal and vehicle acceleration. A schedule whose lines
+depend on the acceleration (the paper's three-parameter schedule, section III) gives the block a
+third input, ``vehicleAcceleration`` (m/s2); any other needs only the two inputs above.
 
 Timing: the gear is a state, so ``gear`` has no feedthrough. ``step(t, h)`` evaluates the chart
 on the inputs at ``t`` and the new gear is the output at ``t + h`` (the step after the condition
@@ -37,7 +37,6 @@ from typing import NamedTuple
 
 from orchestrator.component import Port, PythonBlock
 from orchestrator.schedules.schedule import ShiftSchedule
-from orchestrator.schedules.three_parameter import ThreeParameterSchedule
 
 STATES = ("steady", "upshift_pending", "downshift_pending")
 _TIME_TOLERANCE = 1e-9  # s, so that summed step sizes reach the debounce time
@@ -120,7 +119,7 @@ class ShiftController(PythonBlock):
 
     def __init__(
         self,
-        schedule: ShiftSchedule | ThreeParameterSchedule,
+        schedule: ShiftSchedule,
         parameters: ShiftControllerParameters | None = None,
         name: str = "shift",
         sample_time: float | None = None,
@@ -135,13 +134,10 @@ class ShiftController(PythonBlock):
             Port("gear", "1", "engaged gear, 1..n", kind="Integer", start=float(self.parameters.initial_gear)),
         )
         self._acceleration = 0.0
-        if isinstance(schedule, ThreeParameterSchedule):
+        if schedule.depends_on_acceleration:
             self.inputs = (*ShiftController.inputs, Port("vehicleAcceleration", "m/s2", "vehicle acceleration"))
-            self._upshift_speed = lambda gear: schedule.upshift_speed(gear, self._pedal, self._acceleration)
-            self._downshift_speed = lambda gear: schedule.downshift_speed(gear, self._pedal, self._acceleration)
-        else:
-            self._upshift_speed = lambda gear: schedule.upshift_speed(gear, self._pedal)
-            self._downshift_speed = lambda gear: schedule.downshift_speed(gear, self._pedal)
+        self._upshift_speed = lambda gear: schedule.upshift_speed(gear, self._pedal, self._acceleration)
+        self._downshift_speed = lambda gear: schedule.downshift_speed(gear, self._pedal, self._acceleration)
         super().__init__(name)
         self.schedule = schedule
         self.sample_time = sample_time

@@ -18,7 +18,7 @@ from orchestrator.schedules.engine_maps import engine_maps_from_spec, probe_engi
 from orchestrator.schedules.locked_driveline import LockedDriveline
 from orchestrator.schedules.schedule import ShiftSchedule
 from orchestrator.schedules.shift_points import CROSSING, HIGHER_GEAR_LOWEST, ShiftDesign
-from orchestrator.schedules.three_parameter import ThreeParameterSchedule, load_any_schedule
+from orchestrator.schedules.files import load_schedule
 from orchestrator.units import KMH_PER_MS
 from orchestrator.vehicles import VehicleSpec
 
@@ -47,34 +47,30 @@ def design_schedule(vehicle: VehicleSpec, options: DesignOptions = DesignOptions
     return (design_economy_3p if options.three_parameter else design_economy)(driveline, **settings)
 
 
-def schedule_for(vehicle: VehicleSpec, name: str) -> ShiftSchedule | ThreeParameterSchedule:
+def schedule_for(vehicle: VehicleSpec, name: str) -> ShiftSchedule:
     """The schedule ``name`` means for ``vehicle``.
 
     ``default``: the vehicle's own (``[shift_controller] schedule``), else the built-in default;
     ``dynamic``, ``economy``, ``economy_3p``: designed for ``vehicle`` now (unless a file of that
-    name exists); otherwise a built-in name or a schedule file of either kind.
+    name exists); otherwise a built-in name or a schedule file.
     """
     own = vehicle.data.get("shift_controller", {}).get("schedule")
     if name == "default" and own:
-        return load_any_schedule(vehicle.path.parent / own)
+        return load_schedule(vehicle.path.parent / own)
     if name in DESIGNED and not Path(name).is_file():
         method, three_parameter = DESIGNED[name]
         return design_schedule(vehicle, DesignOptions(method, three_parameter=three_parameter)).schedule
-    return load_any_schedule(name)
+    return load_schedule(name)
 
 
 def upshift_table(design: ShiftDesign) -> str:
-    """The upshift speeds (km/h) per pedal (%) of each pair, with how each point came about.
-
-    A three-parameter design shows its lowest acceleration.
-    """
+    """The upshift speeds (km/h) per pedal (%) of each pair at the lowest acceleration, with how
+    each point came about."""
     schedule = design.schedule
-    three_parameter = isinstance(schedule, ThreeParameterSchedule)
-    upshift = schedule.upshift[:, 0] if three_parameter else schedule.upshift
-    cases = design.cases[:, 0] if three_parameter else design.cases
+    upshift, cases = schedule.upshift[:, 0], design.cases[:, 0]
     marks = {CROSSING: "x", HIGHER_GEAR_LOWEST: "l"}
     lines = ["upshift speeds (km/h) per pedal (%)"
-             + (f" at {schedule.acceleration[0]:g} m/s2" if three_parameter else ""),
+             + (f" at {schedule.acceleration[0]:g} m/s2" if schedule.depends_on_acceleration else ""),
              "pair  " + " ".join(f"{p * 100:6.0f}" for p in schedule.pedal)]
     for i, line in enumerate(upshift):
         lines.append(f"{i + 1}->{i + 2}  " + " ".join(f"{v * KMH_PER_MS:6.1f}" for v in line)

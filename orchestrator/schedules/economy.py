@@ -27,7 +27,7 @@ from orchestrator.schedules.locked_driveline import LockedDriveline
 from orchestrator.schedules.shift_points import (
     HIGHER_GEAR_LOWEST, ShiftDesign, choose_root, downshift_text, plain_design, shift_lines,
 )
-from orchestrator.schedules.three_parameter import ThreeParameterSchedule
+from orchestrator.schedules.schedule import ShiftSchedule
 
 DEFAULT_ACCELERATION = (0.0, 0.25, 0.5, 0.75, 1.0)  #: m/s2, grid of the three-parameter schedule
 FIT_POINTS = 40  #: speeds per gear at which g_e is sampled for the fit
@@ -179,8 +179,7 @@ def design_economy_3p(driveline: LockedDriveline, pedal: Sequence[float] = DEFAU
         "(eq. 23-26) on the locked driveline at each acceleration of the grid; "
         f"{downshift_text(buffer_zone, downshift)}. Designed by orchestrator.schedules.economy."
     )
-    schedule = ThreeParameterSchedule(name, pedal, acceleration, upshift,
-                                      downshift_lines, description)
+    schedule = ShiftSchedule(name, pedal, upshift, downshift_lines, description, acceleration)
     schedule.check_speed_ranges(driveline.max_speed_per_gear())
     return ShiftDesign(schedule, raw, cases)
 

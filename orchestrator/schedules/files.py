@@ -1,4 +1,4 @@
-"""Shift schedule files (TOML, speeds in km/h and pedal in %): reader, writer, built-in names.
+"""Shift schedule files (TOML, speeds in km/h, pedal in %, acceleration in m/s2): reader, writer, built-in names.
 
 Format (documented in ``docs/schedules.md``)::
 
@@ -9,6 +9,15 @@ Format (documented in ``docs/schedules.md``)::
     gears = [1, 2]
     upshift_kmh = [...]      # one value per pedal breakpoint
     downshift_kmh = [...]
+
+A schedule over pedal x acceleration (the paper's three-parameter schedule) adds
+``acceleration_m_s2 = [...]`` and gives each line as one row per acceleration breakpoint::
+
+    acceleration_m_s2 = [0.0, 0.5, 1.0]
+    [[shift]]
+    gears = [1, 2]
+    upshift_kmh = [[...], [...], [...]]
+    downshift_kmh = [[...], [...], [...]]
 """
 
 from __future__ import annotations
@@ -21,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.atomic import write_text
-from orchestrator.schedules.schedule import ScheduleError, ShiftSchedule, check_schedule, check_speed_ranges
+from orchestrator.schedules.schedule import ScheduleError, ShiftSchedule, check_schedule
 from orchestrator.units import MS_PER_KMH
 
 DATA_DIR = Path(__file__).parent / "data"
@@ -32,7 +41,7 @@ BUILT_IN: dict[str, str] = {
     "paper_default": "paper_default.toml",
 }
 
-_TOP_KEYS = {"name", "description", "pedal_pct", "shift"}
+_TOP_KEYS = {"name", "description", "pedal_pct", "acceleration_m_s2", "shift"}
 _SHIFT_KEYS = {"gears", "upshift_kmh", "downshift_kmh"}
 
 
@@ -86,10 +95,12 @@ def read_schedule(path: str | Path, max_speed_per_gear=None) -> ShiftSchedule:
     if "pedal_pct" not in data:
         raise ScheduleError(f"{where}: missing pedal_pct (pedal breakpoints in %, e.g. [0, 50, 100])")
     pedal_pct = _numbers(data["pedal_pct"], f"{where}: pedal_pct")
+    over_acceleration = "acceleration_m_s2" in data
+    acceleration = _numbers(data["acceleration_m_s2"], f"{where}: acceleration_m_s2") if over_acceleration else [0.0]
     shifts = data.get("shift")
     if not isinstance(shifts, list) or not shifts:
         raise ScheduleError(f"{where}: no [[shift]] tables; give one per gear pair, gears = [1, 2], [2, 3], ...")
-    upshift, downshift = [], []
+    lines: dict[str, list] = {"upshift_kmh": [], "downshift_kmh": []}
     for index, table in enumerate(shifts):
         if not isinstance(table, dict):
             raise ScheduleError(f"{where}: [[shift]] number {index + 1} is not a table")
@@ -104,49 +115,59 @@ def read_schedule(path: str | Path, max_speed_per_gear=None) -> ShiftSchedule:
         unknown = sorted(set(table) - _SHIFT_KEYS)
         if unknown:
             raise ScheduleError(f"{label}: unknown key(s) {', '.join(unknown)}; expected {', '.join(sorted(_SHIFT_KEYS))}")
-        for key in ("upshift_kmh", "downshift_kmh"):
+        for key, pairs in lines.items():
             if key not in table:
-                raise ScheduleError(f"{label}: missing {key} (one speed in km/h per pedal breakpoint)")
-        upshift.append(_numbers(table["upshift_kmh"], f"{label}: upshift_kmh"))
-        downshift.append(_numbers(table["downshift_kmh"], f"{label}: downshift_kmh"))
-    for label, lines in (("upshift_kmh", upshift), ("downshift_kmh", downshift)):
-        for i, line in enumerate(lines):
-            if len(line) != len(pedal_pct):
-                raise ScheduleError(
-                    f"{where}: shift {i + 1}-{i + 2}: {label} has {len(line)} values but pedal_pct has "
-                    f"{len(pedal_pct)}"
-                )
+                raise ScheduleError(f"{label}: missing {key} (one speed in km/h per pedal breakpoint"
+                                    + (", one row per acceleration breakpoint)" if over_acceleration else ")"))
+            rows = table[key] if over_acceleration else [table[key]]
+            if not isinstance(rows, list) or len(rows) != len(acceleration):
+                raise ScheduleError(f"{label}: {key} must hold one row per acceleration breakpoint "
+                                    f"({len(acceleration)})")
+            pairs.append([_line(row, len(pedal_pct), f"{label}: {key}" + (f" row {k + 1}" if over_acceleration
+                                                                            else "")) for k, row in enumerate(rows)])
     pedal = np.array(pedal_pct) / 100.0
-    up = np.array(upshift) * MS_PER_KMH
-    down = np.array(downshift) * MS_PER_KMH
-    check_schedule(pedal, up, down, where)
+    up = np.array(lines["upshift_kmh"]) * MS_PER_KMH
+    down = np.array(lines["downshift_kmh"]) * MS_PER_KMH
+    for k, a in enumerate(acceleration):
+        check_schedule(pedal, up[:, k], down[:, k], f"{where} at {a:g} m/s2" if over_acceleration else where)
+    try:
+        schedule = ShiftSchedule(name, pedal, up, down, description, acceleration)
+    except ScheduleError as error:
+        raise ScheduleError(f"{where}: {error}") from None
     if max_speed_per_gear is not None:
-        check_speed_ranges(up, down, pedal, max_speed_per_gear, where)
-    return ShiftSchedule(name, pedal, up, down, description)
+        schedule.check_speed_ranges(max_speed_per_gear, where)
+    return schedule
 
 
 def write_schedule(schedule: ShiftSchedule, path: str | Path) -> Path:
-    """Write ``schedule`` as TOML (km/h, %), values rounded to 1e-9; ``read_schedule`` reads it back."""
+    """Write ``schedule`` as TOML (km/h, %, m/s2), values rounded to 1e-9; ``read_schedule`` reads it back.
+
+    A schedule with one acceleration breakpoint is written in the plain form, without ``acceleration_m_s2``.
+    """
     path = Path(path)
     lines = [
         f"name = {_string(schedule.name)}",
         f"description = {_string(schedule.description)}",
         f"pedal_pct = {_array(schedule.pedal * 100)}",
     ]
+    if schedule.depends_on_acceleration:
+        lines.append(f"acceleration_m_s2 = {_array(schedule.acceleration)}")
     for i in range(schedule.gears - 1):
-        lines += [
-            "",
-            "[[shift]]",
-            f"gears = [{i + 1}, {i + 2}]",
-            f"upshift_kmh = {_array(schedule.upshift[i] / MS_PER_KMH)}",
-            f"downshift_kmh = {_array(schedule.downshift[i] / MS_PER_KMH)}",
-        ]
-    return write_lines(path, lines)
-
-
-def write_lines(path: Path, lines: list[str]) -> Path:
-    """Write a schedule file's lines atomically, so no half-written file stays."""
+        lines += ["", "[[shift]]", f"gears = [{i + 1}, {i + 2}]"]
+        for key, values in (("upshift_kmh", schedule.upshift[i]), ("downshift_kmh", schedule.downshift[i])):
+            if schedule.depends_on_acceleration:
+                rows = ",\n".join(f"    {_array(row / MS_PER_KMH)}" for row in values)
+                lines.append(f"{key} = [\n{rows},\n]")
+            else:
+                lines.append(f"{key} = {_array(values[0] / MS_PER_KMH)}")
     return write_text(path, "\n".join(lines) + "\n")
+
+
+def _line(value, length: int, label: str) -> list[float]:
+    numbers = _numbers(value, label)
+    if len(numbers) != length:
+        raise ScheduleError(f"{label} has {len(numbers)} values but pedal_pct has {length}")
+    return numbers
 
 
 def _is_pair(value) -> bool:

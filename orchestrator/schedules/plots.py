@@ -11,7 +11,6 @@ from pathlib import Path
 from orchestrator.atomic import atomic_write
 from orchestrator.schedules.acceleration import AccelerationCurves
 from orchestrator.schedules.schedule import ShiftSchedule
-from orchestrator.schedules.three_parameter import ThreeParameterSchedule
 from orchestrator.units import KMH_PER_MS
 
 
@@ -36,22 +35,21 @@ def plot_acceleration_curves(curves: AccelerationCurves, path: str | Path,
     return _save(figure, path)
 
 
-def plot_schedule(schedule: ShiftSchedule | ThreeParameterSchedule, path: str | Path, title: str = "") -> Path:
+def plot_schedule(schedule: ShiftSchedule, path: str | Path, title: str = "") -> Path:
     """Shift map: pedal (%) over vehicle speed (km/h), upshift solid, downshift dashed.
 
-    A three-parameter schedule gets one panel per acceleration breakpoint.
+    A schedule over acceleration gets one panel per acceleration breakpoint.
     """
     from matplotlib.figure import Figure
 
-    slices = ([schedule] if isinstance(schedule, ShiftSchedule)
-              else [schedule.at(float(a)) for a in schedule.acceleration])
+    slices = [schedule.at(float(a)) for a in schedule.acceleration]
     figure = Figure(figsize=(8 if len(slices) == 1 else 3.2 * len(slices), 4.5), layout="constrained")
     panels = figure.subplots(1, len(slices), sharey=True, squeeze=False)[0]
     for axes, lines, label in zip(panels, slices, _labels(schedule)):
         for i in range(lines.gears - 1):
-            axes.plot(lines.upshift[i] * KMH_PER_MS, lines.pedal * 100, "-", color=f"C{i}",
+            axes.plot(lines.upshift[i, 0] * KMH_PER_MS, lines.pedal * 100, "-", color=f"C{i}",
                       label=f"{i + 1}->{i + 2}")
-            axes.plot(lines.downshift[i] * KMH_PER_MS, lines.pedal * 100, "--", color=f"C{i}",
+            axes.plot(lines.downshift[i, 0] * KMH_PER_MS, lines.pedal * 100, "--", color=f"C{i}",
                       label=f"{i + 2}->{i + 1}")
         axes.set(title=label, xlabel="vehicle speed (km/h)")
         axes.grid(True, alpha=0.3)
@@ -61,8 +59,8 @@ def plot_schedule(schedule: ShiftSchedule | ThreeParameterSchedule, path: str | 
     return _save(figure, path)
 
 
-def _labels(schedule: ShiftSchedule | ThreeParameterSchedule) -> list[str]:
-    if isinstance(schedule, ShiftSchedule):
+def _labels(schedule: ShiftSchedule) -> list[str]:
+    if not schedule.depends_on_acceleration:
         return [""]
     return [f"acceleration {a:g} m/s2" for a in schedule.acceleration]
 

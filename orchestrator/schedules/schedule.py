@@ -1,16 +1,20 @@
-"""The shift schedule: upshift and downshift speed lines over pedal position, per gear pair.
+"""The shift schedule: upshift and downshift speed lines over pedal position and vehicle acceleration.
 
 For each pair of adjacent gears n, n+1 there is an upshift line (n -> n+1 when the vehicle speed
 rises above it) and a downshift line (n+1 -> n when it falls below). Each line is the vehicle
 speed (m/s) as a piecewise-linear function of the pedal position (0..1) over common pedal
-breakpoints, held constant outside them (paper section III).
+breakpoints, held constant outside them (paper section III). The paper's "3-parameter gear-shift
+schedule" makes the lines depend on the vehicle acceleration too: one set of lines per
+acceleration breakpoint, interpolated linearly between them and held outside. A schedule of the
+paper's two parameters is the same type with a single acceleration breakpoint, so every caller
+treats both alike.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -23,12 +27,14 @@ class ScheduleError(ValueError):
 
 @dataclass(frozen=True, eq=False)
 class ShiftSchedule:
-    """Shift lines of an ``n``-gear transmission.
+    """Shift lines of an ``n``-gear transmission over ``pedal`` (1) and ``acceleration`` (m/s2).
 
-    ``pedal``: breakpoints (1, 0..1, strictly increasing). ``upshift[i]`` and ``downshift[i]``
-    (m/s, one value per breakpoint) are the lines between gears ``i + 1`` and ``i + 2``:
-    ``upshift[i]`` is the speed for ``i+1 -> i+2``, ``downshift[i]`` for ``i+2 -> i+1``.
-    Checked on construction (see ``check_schedule``).
+    ``upshift[i, k, j]`` and ``downshift[i, k, j]`` (m/s) are the speeds of the pair i+1, i+2 at
+    ``acceleration[k]`` and ``pedal[j]``: ``upshift`` for i+1 -> i+2, ``downshift`` for
+    i+2 -> i+1. Lines given as (pairs, pedals) are the ones of a single acceleration breakpoint
+    (the default ``(0.0,)``), which then hold at every acceleration. Checked on construction,
+    every acceleration's lines by ``check_schedule`` (so are the interpolated ones: the rules are
+    linear inequalities, kept by convex combinations).
     """
 
     name: str
@@ -36,33 +42,55 @@ class ShiftSchedule:
     upshift: np.ndarray
     downshift: np.ndarray
     description: str = ""
+    acceleration: np.ndarray = field(default=(0.0,))
 
     def __post_init__(self) -> None:
+        where = f"shift schedule {self.name!r}"
         pedal = _frozen(self.pedal, ndim=1)
-        upshift = _frozen(self.upshift, ndim=2)
-        downshift = _frozen(self.downshift, ndim=2)
-        check_schedule(pedal, upshift, downshift, where=f"shift schedule {self.name!r}")
-        object.__setattr__(self, "pedal", pedal)
-        object.__setattr__(self, "upshift", upshift)
-        object.__setattr__(self, "downshift", downshift)
-        # per current gear, so a look-up is one index and one np.interp
-        object.__setattr__(self, "_up_rows", (*upshift, None))
-        object.__setattr__(self, "_down_rows", (None, *downshift))
+        acceleration = _frozen(self.acceleration, ndim=1)
+        if len(acceleration) < 1 or not np.all(np.isfinite(acceleration)) or np.any(np.diff(acceleration) <= 0):
+            raise ScheduleError(f"{where}: acceleration breakpoints must be finite and strictly increasing")
+        upshift, downshift = (_lines(values, len(acceleration), where) for values in (self.upshift, self.downshift))
+        if upshift.shape[:2] != downshift.shape[:2]:
+            raise ScheduleError(f"{where}: upshift and downshift lines must have the same shape")
+        for k, a in enumerate(acceleration):
+            check_schedule(pedal, upshift[:, k], downshift[:, k], _at(where, acceleration, a))
+        for name, value in (("pedal", pedal), ("acceleration", acceleration),
+                            ("upshift", _readonly(upshift)), ("downshift", _readonly(downshift))):
+            object.__setattr__(self, name, value)
 
     @property
     def gears(self) -> int:
         """Number of forward gears."""
         return self.upshift.shape[0] + 1
 
-    def upshift_speed(self, gear: int, pedal: float) -> float:
-        """Vehicle speed (m/s) above which ``gear`` shifts up at ``pedal``; +inf from top gear."""
-        row = self._up_rows[self._index(gear)]
-        return math.inf if row is None else float(np.interp(pedal, self.pedal, row))
+    @property
+    def depends_on_acceleration(self) -> bool:
+        """Whether the lines change with the vehicle acceleration (more than one breakpoint)."""
+        return len(self.acceleration) > 1
 
-    def downshift_speed(self, gear: int, pedal: float) -> float:
-        """Vehicle speed (m/s) below which ``gear`` shifts down at ``pedal``; -inf from 1st."""
-        row = self._down_rows[self._index(gear)]
-        return -math.inf if row is None else float(np.interp(pedal, self.pedal, row))
+    def upshift_speed(self, gear: int, pedal: float, acceleration: float = 0.0) -> float:
+        """Vehicle speed (m/s) above which ``gear`` shifts up; +inf from the top gear."""
+        if self._pair(gear) == self.gears - 1:
+            return math.inf
+        return self._look_up(self.upshift[gear - 1], pedal, acceleration)
+
+    def downshift_speed(self, gear: int, pedal: float, acceleration: float = 0.0) -> float:
+        """Vehicle speed (m/s) below which ``gear`` shifts down; -inf from 1st gear."""
+        if self._pair(gear) == 0:
+            return -math.inf
+        return self._look_up(self.downshift[gear - 2], pedal, acceleration)
+
+    def at(self, acceleration: float) -> ShiftSchedule:
+        """The lines at one ``acceleration`` (m/s2), interpolated between breakpoints, as a schedule."""
+        k, weight = self._bracket(acceleration)
+        upper = min(k + 1, len(self.acceleration) - 1)
+
+        def blend(lines: np.ndarray) -> np.ndarray:
+            return (1 - weight) * lines[:, k] + weight * lines[:, upper]
+
+        name = f"{self.name} at {acceleration:g} m/s2" if self.depends_on_acceleration else self.name
+        return ShiftSchedule(name, self.pedal, blend(self.upshift), blend(self.downshift), self.description)
 
     def check_speed_ranges(self, max_speed_per_gear: Sequence[float], where: str | None = None) -> None:
         """Check that every line of pair n, n+1 lies below the top speed of gear n (m/s).
@@ -71,16 +99,53 @@ class ShiftSchedule:
         gear n; a line above it could never be reached (upshift) or would overspeed the engine
         after the shift (downshift).
         """
-        check_speed_ranges(self.upshift, self.downshift, self.pedal, max_speed_per_gear,
-                           where or f"shift schedule {self.name!r}")
+        where = where or f"shift schedule {self.name!r}"
+        for k, a in enumerate(self.acceleration):
+            check_speed_ranges(self.upshift[:, k], self.downshift[:, k], self.pedal, max_speed_per_gear,
+                               _at(where, self.acceleration, a))
 
-    def _index(self, gear: int) -> int:
+    def _pair(self, gear: int) -> int:
         if not 1 <= gear <= self.gears:
             raise ValueError(f"shift schedule {self.name!r}: gear {gear} is outside 1..{self.gears}")
         return int(gear) - 1
 
+    def _bracket(self, acceleration: float) -> tuple[int, float]:
+        """The breakpoint at or below ``acceleration`` and the weight of the next one (0 outside the grid)."""
+        grid = self.acceleration
+        if len(grid) == 1 or acceleration <= grid[0]:
+            return 0, 0.0
+        if acceleration >= grid[-1]:
+            return len(grid) - 1, 0.0
+        k = int(np.searchsorted(grid, acceleration, side="right")) - 1
+        return k, (acceleration - grid[k]) / (grid[k + 1] - grid[k])
+
+    def _look_up(self, rows: np.ndarray, pedal: float, acceleration: float) -> float:
+        k, weight = self._bracket(acceleration)
+        speed = float(np.interp(pedal, self.pedal, rows[k]))
+        if weight:
+            speed += weight * (float(np.interp(pedal, self.pedal, rows[k + 1])) - speed)
+        return speed
+
     def __repr__(self) -> str:
-        return f"ShiftSchedule({self.name!r}, {self.gears} gears, {len(self.pedal)} pedal breakpoints)"
+        over = f" x {len(self.acceleration)} acceleration" if self.depends_on_acceleration else ""
+        return f"ShiftSchedule({self.name!r}, {self.gears} gears, {len(self.pedal)} pedal{over} breakpoints)"
+
+
+def _lines(values, accelerations: int, where: str) -> np.ndarray:
+    """Lines as (pairs, accelerations, pedals); (pairs, pedals) is one acceleration's."""
+    array = np.array(values, dtype=float)
+    if array.size == 0:  # no gear pair: check_schedule names it
+        array = array.reshape(0, accelerations, 0)
+    if array.ndim == 2 and accelerations == 1:
+        array = array[:, np.newaxis, :]
+    if array.ndim != 3 or array.shape[1] != accelerations:
+        raise ScheduleError(f"{where}: lines must have shape (gear pairs, {accelerations} accelerations, pedals)"
+                            + (" or (gear pairs, pedals)" if accelerations == 1 else "") + f", got {array.shape}")
+    return array
+
+
+def _at(where: str, acceleration: np.ndarray, a: float) -> str:
+    return f"{where} at {a:g} m/s2" if len(acceleration) > 1 else where
 
 
 def check_schedule(pedal: np.ndarray, upshift: np.ndarray, downshift: np.ndarray, where: str) -> None:
@@ -157,6 +222,10 @@ def _frozen(values, ndim: int) -> np.ndarray:
     array = np.array(values, dtype=float)
     if array.ndim != ndim:
         raise ScheduleError(f"expected a {ndim}-D array of numbers, got shape {array.shape}")
+    return _readonly(array)
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
     array.flags.writeable = False
     return array
 

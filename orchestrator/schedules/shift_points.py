@@ -48,7 +48,7 @@ class ShiftDesign:
     they were made monotone across pairs, and which rule above gave each point.
     """
 
-    schedule: object  # ShiftSchedule or ThreeParameterSchedule
+    schedule: ShiftSchedule
     raw_upshift: np.ndarray
     cases: np.ndarray
 
@@ -118,8 +118,8 @@ def plain_design(driveline, pedal: np.ndarray, points: list[list[tuple]], buffer
 
     ``method`` is the description; its ``{downshift}`` is replaced by the downshift rule.
     """
-    raw = np.array([[point[0] for point in row] for row in points])
-    cases = np.array([[point[1] for point in row] for row in points])
+    raw = np.array([[point[0] for point in row] for row in points])[:, np.newaxis]  # one acceleration
+    cases = np.array([[point[1] for point in row] for row in points])[:, np.newaxis]
     upshift, downshift_lines = shift_lines(raw, buffer_zone, downshift)
     description = method.format(downshift=downshift_text(buffer_zone, downshift))
     schedule = ShiftSchedule(name, pedal, upshift, downshift_lines, description)
