@@ -8,21 +8,29 @@ import json
 import sys
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from orchestrator.config import (
     ALGORITHMS, DESIGN_METHODS, DOWNSHIFT_RULES, WOT_MAX_DURATION_S, DesignOptions, RunConfig,
 )
-from orchestrator.cycles import CYCLE_NAMES, CycleError
-from orchestrator.fmi import FmuArchiveError, FmuError
-from orchestrator.master import SimulationError
-from orchestrator.metrics import format_table, shift_times
-from orchestrator.schedules import ScheduleError
-from orchestrator.system import SystemDescriptionError
-from orchestrator.vehicles import VehicleSpecError
+from orchestrator.cycles.cycle import CYCLE_NAMES
+from orchestrator.export import FMU_DIR
 
-#: errors that are the user's to fix: reported in one line, no traceback
-USER_ERRORS = (CycleError, ScheduleError, VehicleSpecError, SystemDescriptionError, FmuError,
-               FmuArchiveError, FileNotFoundError, ValueError)
+if TYPE_CHECKING:
+    from orchestrator.master import SimulationError
+
+
+def user_errors() -> tuple[type[Exception], ...]:
+    """Errors that are the user's to fix: reported in one line, no traceback (imported only when needed)."""
+    from orchestrator.cycles import CycleError
+    from orchestrator.fmi import FmuArchiveError, FmuError
+    from orchestrator.master import SimulationError
+    from orchestrator.schedules import ScheduleError
+    from orchestrator.system import SystemDescriptionError
+    from orchestrator.vehicles import VehicleSpecError
+
+    return (SimulationError, CycleError, ScheduleError, VehicleSpecError, SystemDescriptionError, FmuError,
+            FmuArchiveError, FileNotFoundError, ValueError)
 
 
 def _parse_fmu_overrides(items: list[str]) -> dict[str, str]:
@@ -36,6 +44,8 @@ def _parse_fmu_overrides(items: list[str]) -> dict[str, str]:
 
 
 def command_run(args: argparse.Namespace) -> int:
+    from orchestrator.master import SimulationError
+    from orchestrator.metrics import format_table, shift_times
     from orchestrator.run import run_cycle, run_system_file
 
     if args.system and (args.fmu or args.inputs or args.reference):
@@ -170,11 +180,12 @@ def command_reproduce(args: argparse.Namespace) -> int:
 def _partial_written(error: SimulationError, path: Path, quoted_header: bool = False) -> SimulationError:
     """``error``, saying where the result recorded until it (``complete = false`` in its metadata) was written."""
     written = error.partial_result.write_csv(path, quoted_header=quoted_header)
-    return SimulationError(f"{error} (the result up to then is in {written}, marked incomplete)",
-                           error.component, error.time, error.partial_result)
+    return type(error)(f"{error} (the result up to then is in {written}, marked incomplete)",
+                       error.component, error.time, error.partial_result)
 
 
 def command_simulate(args: argparse.Namespace) -> int:
+    from orchestrator.master import SimulationError
     from orchestrator.simulate import simulate
 
     model = Path(args.model)
@@ -234,7 +245,7 @@ def parser() -> argparse.ArgumentParser:
     run.set_defaults(handler=command_run)
 
     export = commands.add_parser("export", help="export the Modelica plant to FMUs")
-    export.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "fmus"),
+    export.add_argument("--out", default=str(FMU_DIR),
                         help="folder for the FMUs (default: the project's fmus/)")
     export.add_argument("--fmi", choices=("2", "3", "both"), default="both",
                         help="FMI version: 2.0 FMUs into the folder, 3.0 FMUs into its fmi3/ (default: both)")
@@ -327,7 +338,7 @@ def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = lambda message, *_: f"driveline {args.command}: warning: {message}\n"
     try:
         return args.handler(args)
-    except (SimulationError, *USER_ERRORS) as error:
+    except user_errors() as error:
         print(f"driveline {args.command}: error: {error}", file=sys.stderr)
         return 2
 

@@ -27,6 +27,7 @@ from types import ModuleType
 import casadi as ca
 
 import orchestrator
+from orchestrator.atomic import atomic_write
 from orchestrator.export import fmi2, fmi3
 from orchestrator.export.description import CORE_C_FILES
 from orchestrator.export.modelica import ExplicitModel, Variable
@@ -96,15 +97,12 @@ def build_fmu(model: ExplicitModel, out_path: Path, checksum: str, qualified_nam
         binary = root / "binaries" / target.platform / f"{identifier}.so"
         binary.parent.mkdir(parents=True)
         _compile(sources, binary, target)
-        out_path.parent.mkdir(parents=True, exist_ok=True)
-        partial = out_path.with_suffix(".fmu.partial")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+        with atomic_write(out_path) as partial, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
             for path in sorted(p for p in root.rglob("*") if p.is_file()):
                 info = zipfile.ZipInfo(str(path.relative_to(root)), date_time=(1980, 1, 1, 0, 0, 0))
                 info.compress_type = zipfile.ZIP_DEFLATED
                 info.external_attr = 0o644 << 16
                 archive.writestr(info, path.read_bytes())
-        partial.replace(out_path)
     return out_path
 
 
