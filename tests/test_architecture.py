@@ -130,3 +130,12 @@ def test_the_checks_find_a_circle_and_an_upward_import():
     graph = {"orchestrator.master": {"orchestrator.run"}, "orchestrator.run": {"orchestrator.master"}}
     assert [sorted(c) for c in circles(graph)] == [sorted(graph)]
     assert layer("orchestrator.run") > layer("orchestrator.master")
+
+
+def test_the_readme_layout_names_every_folder_and_top_level_module():
+    readme = (PACKAGE.parent / "README.md").read_text(encoding="utf-8")
+    layout = readme[readme.index("## Layout"):readme.index("## Documentation")]
+    entries = sorted(p.name + ("/" if p.is_dir() else "") for p in PACKAGE.iterdir()
+                     if p.suffix == ".py" or (p.is_dir() and (p / "__init__.py").exists()))
+    missing = [entry for entry in entries if f"  {entry} " not in layout]
+    assert not missing, f"README.md's layout misses {missing}"
