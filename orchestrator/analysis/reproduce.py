@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from orchestrator.config import DesignOptions
 from orchestrator.analysis.wot import wot_test
 from orchestrator.atomic import atomic_write, write_text
 from orchestrator.cycles import DriveCycle, load_cycle
@@ -40,7 +41,7 @@ PAPER_CYCLE = {"duration_s": 200.0, "distance_km": 0.9914}
 LIGHT_FLYWHEEL_KG_M2 = 0.2
 
 
-def designs(vehicle: VehicleSpec, downshift: str = "robust") -> dict:
+def designs(vehicle: VehicleSpec, downshift: str = DesignOptions.downshift) -> dict:
     """The three designs for ``vehicle``: ``dynamic``, ``economy`` and ``economy_3p``."""
     driveline = LockedDriveline.from_spec(vehicle)
     return {

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from orchestrator.config import DesignOptions
 from orchestrator.schedules.locked_driveline import LockedDriveline
 from orchestrator.schedules.shift_points import ShiftDesign, first_crossing, plain_design
 
@@ -49,7 +50,8 @@ def best_acceleration_upshift(driveline: LockedDriveline, gear: int, pedal: floa
 
 
 def design_dynamic(driveline: LockedDriveline, pedal: Sequence[float] = DEFAULT_PEDAL,
-                   buffer_zone: float = 0.4, downshift: str = "robust", name: str = "dynamic") -> ShiftDesign:
+                   buffer_zone: float = DesignOptions.buffer_zone, downshift: str = DesignOptions.downshift,
+                   name: str = "dynamic") -> ShiftDesign:
     """The best-acceleration schedule at the ``pedal`` breakpoints (1), buffer zone A (1)."""
     pedal = np.asarray(pedal, float)
     points = [[best_acceleration_upshift(driveline, gear, p) for p in pedal] for gear in range(1, driveline.gears)]

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from orchestrator.config import DesignOptions
 from orchestrator.schedules.acceleration import DEFAULT_PEDAL
 from orchestrator.schedules.locked_driveline import LockedDriveline
 from orchestrator.schedules.shift_points import (
@@ -152,7 +153,8 @@ def economy_upshift(driveline: LockedDriveline, gear: int, pedal: float) -> tupl
 
 
 def design_economy(driveline: LockedDriveline, pedal: Sequence[float] = DEFAULT_PEDAL,
-                   buffer_zone: float = 0.4, downshift: str = "robust", name: str = "economy") -> ShiftDesign:
+                   buffer_zone: float = DesignOptions.buffer_zone, downshift: str = DesignOptions.downshift,
+                   name: str = "economy") -> ShiftDesign:
     """The plain best-economy schedule (speed over pedal), buffer zone A (1)."""
     pedal = np.asarray(pedal, float)
     points = [[economy_upshift(driveline, gear, p) for p in pedal] for gear in range(1, driveline.gears)]
@@ -163,8 +165,9 @@ def design_economy(driveline: LockedDriveline, pedal: Sequence[float] = DEFAULT_
 
 
 def design_economy_3p(driveline: LockedDriveline, pedal: Sequence[float] = DEFAULT_PEDAL,
-                      acceleration: Sequence[float] = DEFAULT_ACCELERATION, buffer_zone: float = 0.4,
-                      downshift: str = "robust", name: str = "economy_3p") -> ShiftDesign:
+                      acceleration: Sequence[float] = DEFAULT_ACCELERATION,
+                      buffer_zone: float = DesignOptions.buffer_zone, downshift: str = DesignOptions.downshift,
+                      name: str = "economy_3p") -> ShiftDesign:
     """The three-parameter best-economy schedule: shift speed over pedal (1) x acceleration (m/s2)."""
     pedal = np.asarray(pedal, float)
     acceleration = np.asarray(acceleration, float)

@@ -114,7 +114,8 @@ def read_schedule(path: str | Path, max_speed_per_gear=None) -> ShiftSchedule:
             )
         unknown = sorted(set(table) - _SHIFT_KEYS)
         if unknown:
-            raise ScheduleError(f"{label}: unknown key(s) {', '.join(unknown)}; expected {', '.join(sorted(_SHIFT_KEYS))}")
+            raise ScheduleError(f"{label}: unknown key(s) {', '.join(unknown)}; "
+                                f"expected {', '.join(sorted(_SHIFT_KEYS))}")
         for key, pairs in lines.items():
             if key not in table:
                 raise ScheduleError(f"{label}: missing {key} (one speed in km/h per pedal breakpoint"

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from orchestrator.config import DesignOptions
 from orchestrator.schedules.schedule import ShiftSchedule
 from orchestrator.units import RAD_S_PER_RPM
 
@@ -38,7 +39,7 @@ def engine_speed_rule(
     pedal: Sequence[float] = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0),
     engine_speed_low: float = 1300 * RAD_S_PER_RPM,
     engine_speed_high: float = 2000 * RAD_S_PER_RPM,
-    buffer_zone: float = 0.4,
+    buffer_zone: float = DesignOptions.buffer_zone,
     name: str = "engine_speed_rule",
     description: str = "",
 ) -> ShiftSchedule:

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from orchestrator.config import DOWNSHIFT_RULES
+from orchestrator.config import DOWNSHIFT_RULES, DesignOptions
 from orchestrator.schedules.rule import buffer_zone_downshift
 from orchestrator.schedules.schedule import ShiftSchedule
 
@@ -89,7 +89,8 @@ def choose_root(difference: Callable[[np.ndarray], np.ndarray], low: float, high
     return high, LOWER_GEAR_TOP
 
 
-def shift_lines(raw_upshift: np.ndarray, buffer_zone: float, downshift: str = "robust") -> tuple[np.ndarray, np.ndarray]:
+def shift_lines(raw_upshift: np.ndarray, buffer_zone: float,
+                downshift: str = DesignOptions.downshift) -> tuple[np.ndarray, np.ndarray]:
     """Upshift and downshift lines (m/s) from raw upshift points (axis 0: gear pairs).
 
     The upshift lines are raised to be non-decreasing across pairs; the downshift lines follow
