@@ -118,9 +118,12 @@ def fmu_paths(config: RunConfig) -> dict[str, Path]:
 
 
 def build_car(config: RunConfig, vehicle: VehicleSpec, cycle: DriveCycle, schedule: ShiftSchedule,
-              driver: Driver | None = None) -> tuple[System, ShiftController]:
-    """The system of the car driving ``cycle``: Python driver and shift controller, plant FMUs."""
-    shift = shift_controller(config, vehicle, schedule)
+              driver: Driver | None = None, shift: Component | None = None) -> tuple[System, Component]:
+    """The system of the car driving ``cycle``: Python driver and shift controller, plant FMUs.
+
+    ``shift`` replaces the shift controller (a block with its ports, e.g. a gear time table).
+    """
+    shift = shift or shift_controller(config, vehicle, schedule)
     controllers = [CycleSource(cycle), driver or Driver(DriverParameters(**config.driver)), shift]
     return _assemble(config, vehicle, controllers, _with_acceleration(CLOSED_LOOP_CONNECTIONS, shift)), shift
 
@@ -193,18 +196,19 @@ def run_cycle(config: RunConfig) -> RunOutput:
 
 def drive(vehicle: VehicleSpec, cycle: DriveCycle, schedule: ShiftSchedule, config: RunConfig | None = None,
           driver: Component | None = None, duration_s: float | None = None,
-          stop_when: Sequence[StopCondition] = ()) -> RunOutput:
+          stop_when: Sequence[StopCondition] = (), shift: Component | None = None) -> RunOutput:
     """Drive ``cycle`` (for ``duration_s``, default its duration) with ``schedule`` in closed loop.
 
-    ``driver`` replaces the PID driver (the WOT test floors the pedal); ``stop_when`` ends the
-    run early. ``config`` gives the step, algorithm, FMUs and controller settings.
+    ``driver`` replaces the PID driver (the WOT test floors the pedal), ``shift`` the shift
+    controller (its ``events``, if any, are the run's); ``stop_when`` ends the run early.
+    ``config`` gives the step, algorithm, FMUs and controller settings.
     """
     config = config or RunConfig(vehicle=vehicle.name, cycle=cycle.name)
-    system, shift = build_car(config, vehicle, cycle, schedule, driver)
+    system, shift = build_car(config, vehicle, cycle, schedule, driver, shift)
     experiment = Experiment(stop_time=cycle.duration_s if duration_s is None else duration_s,
                             step_size=config.step_size, algorithm=config.algorithm, stop_when=stop_when)
     result = run_experiment(system, experiment, {"run": config.to_dict(), "schedule": schedule.name})
-    return RunOutput(result, list(shift.events), vehicle.fuel_density_kg_per_l)
+    return RunOutput(result, list(getattr(shift, "events", [])), vehicle.fuel_density_kg_per_l)
 
 
 def _run_open_loop(config: RunConfig, vehicle: VehicleSpec, schedule: ShiftSchedule) -> RunOutput:
