@@ -15,6 +15,7 @@ ALGORITHMS = ("gauss-seidel", "jacobi")  #: the master's co-simulation algorithm
 DESIGN_METHODS = ("dynamic", "economy")  #: paper III.A best acceleration, III.B best fuel economy
 DOWNSHIFT_RULES = ("robust", "per-pedal")  #: how the buffer zone of eq. (17) sets the downshift lines
 WOT_MAX_DURATION_S = 60.0  #: the wide-open-throttle test ends at 100 km/h, or at the latest here
+CONVERTER_MODES = ("slipping", "locked")  #: how the optimal-shift model treats the torque converter
 
 
 @dataclass(frozen=True)
@@ -62,3 +63,32 @@ class DesignOptions:
             raise ValueError(f"pedal step must lie in (0, 100] %, got {self.pedal_step_pct:g}")
         if self.three_parameter and self.method != "economy":
             raise ValueError("a three-parameter schedule is designed by the economy method only")
+
+
+@dataclass(frozen=True)
+class OptimalOptions:
+    """The fuel-optimal gear sequence (``driveline optimal``): price of a shift (g of fuel), the
+    minimum time in a gear between shifts (s), the converter treatment (one of
+    ``CONVERTER_MODES``), the DP's time step (s), and the price of torque the engine lacks above
+    full load (g per N m s)."""
+
+    shift_penalty_g: float = 0.01
+    min_dwell_s: float = 3.0
+    converter: str = "slipping"
+    step_s: float = 1.0
+    shortfall_penalty_g_per_nms: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("shift_penalty_g", "min_dwell_s", "shortfall_penalty_g_per_nms"):
+            value = getattr(self, name)
+            if not (value >= 0 and value < float("inf")):
+                raise ValueError(f"{name.replace('_', ' ')} must be a finite number >= 0, got {value!r}")
+        if not (0 < self.step_s < float("inf")):
+            raise ValueError(f"DP time step must be a finite number > 0 s, got {self.step_s!r}")
+        if self.converter not in CONVERTER_MODES:
+            raise ValueError(f"converter must be one of {', '.join(CONVERTER_MODES)}, not {self.converter!r}")
+
+    @property
+    def dwell_steps(self) -> int:
+        """The minimum dwell in DP intervals (at least 1)."""
+        return max(1, round(self.min_dwell_s / self.step_s))

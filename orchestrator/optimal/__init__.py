@@ -1,0 +1,1 @@
+"""Fuel-optimal shifting: the dynamic-programming bound over the gear, and a schedule tuned toward it."""

@@ -1,0 +1,168 @@
+"""The fuel bound of a cycle (``driveline optimal``): the DP's gear sequence, driven, beside the schedules'.
+
+``fuel_bound`` solves the DP on the backward model (``orchestrator.optimal.model``); the full-load
+limit is soft, each N m s the engine lacks priced at ``shortfall_penalty_g_per_nms``, and what the
+optimum still lacks is reported. ``optimal_study`` drives the optimum through the FMUs as a gear
+time table, evaluates the dynamic and economy schedules' closed-loop gears in the same model, and
+writes ``optimal.json``, ``gears.csv`` and ``gears.png``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.atomic import write_text
+from orchestrator.config import CONVERTER_MODES, OptimalOptions
+from orchestrator.cycles import DriveCycle
+from orchestrator.optimal.dp import GearSequence, optimal_gears, sequence_cost
+from orchestrator.optimal.gear_table import GearTable
+from orchestrator.optimal.model import BackwardCar, StageCosts, Trace
+from orchestrator.run import RunOutput, drive
+from orchestrator.schedules import ShiftSchedule
+from orchestrator.schedules.design import schedule_for
+from orchestrator.vehicles import VehicleSpec
+
+SCHEDULES = ("dynamic", "economy")  #: the designed schedules compared with the bound
+G_PER_KG = 1e3
+
+
+@dataclass(frozen=True, eq=False)
+class Bound:
+    """The DP's optimum on ``trace``: the sequence, its stage costs, and the options it was found with."""
+
+    trace: Trace
+    costs: StageCosts
+    sequence: GearSequence
+    options: OptimalOptions
+
+    @property
+    def gears(self) -> np.ndarray:
+        return self.sequence.gears
+
+    def fuel_g(self, gears: np.ndarray | None = None) -> float:
+        """Fuel (g) of ``gears`` (default the optimum) in the model."""
+        return sequence_cost(self.costs.fuel, self.gears if gears is None else gears) * G_PER_KG
+
+    def shortfall_nms(self, gears: np.ndarray | None = None) -> float:
+        """Torque the engine lacks above full load along ``gears`` (N m s)."""
+        return sequence_cost(self.costs.shortfall, self.gears if gears is None else gears)
+
+    def economy_km_per_l(self, fuel_g: float, density_kg_per_l: float) -> float:
+        return self.trace.distance_m / 1e3 / (fuel_g / G_PER_KG / density_kg_per_l)
+
+    def lacking(self) -> dict:
+        """Where the optimum lacks torque, and where no gear held through an interval has enough."""
+        k = np.arange(len(self.gears))
+        g = self.gears - 1
+        along = self.costs.shortfall[k, np.r_[0, g[:-1]], g]
+        held = np.diagonal(self.costs.shortfall, axis1=1, axis2=2)  # the gear of the interval before kept
+        start = self.trace.time_s[:-1]
+        return {"intervals": int(np.count_nonzero(along)), "shortfall_N_m_s": float(along.sum()),
+                "times_s": start[along > 0].tolist(),
+                "no_gear_held_suffices_times_s": start[held.min(axis=1) > 0].tolist()}
+
+
+def fuel_bound(vehicle: VehicleSpec, cycle: DriveCycle, options: OptimalOptions = OptimalOptions()) -> Bound:
+    """The DP's fuel-optimal gear sequence for ``cycle`` in the backward model of ``vehicle``."""
+    trace = Trace.from_cycle(cycle, options.step_s)
+    costs = BackwardCar.from_spec(vehicle, options.converter).stage_costs(trace)
+    priced = costs.fuel + options.shortfall_penalty_g_per_nms / G_PER_KG * costs.shortfall
+    sequence = optimal_gears(priced, options.shift_penalty_g / G_PER_KG, options.dwell_steps)
+    return Bound(trace, costs, sequence, options)
+
+
+def drive_gears(vehicle: VehicleSpec, cycle: DriveCycle, trace: Trace, gears: np.ndarray) -> RunOutput:
+    """Drive ``cycle`` in closed loop with ``gears[k]`` engaged over interval ``k`` of ``trace``."""
+    return drive(vehicle, cycle, schedule_for(vehicle, "default"), shift=GearTable(trace.time_s[:-1], gears))
+
+
+def interval_gears(run: RunOutput, trace: Trace) -> np.ndarray:
+    """The gear a closed-loop run had at the middle of each interval of ``trace``."""
+    s = run.result.signals
+    time = s["time"].to_numpy()
+    middle = trace.time_s[:-1] + 0.5 * trace.step_s
+    index = np.clip(np.searchsorted(time, middle, side="right") - 1, 0, len(time) - 1)
+    return s["shift.gear"].to_numpy()[index].astype(int)
+
+
+def gap_pct(fuel: float, reference: float) -> float:
+    """Excess (%) of ``fuel`` over ``reference`` (fuel per distance, or the inverse of km/l)."""
+    return 100.0 * (fuel / reference - 1.0)
+
+
+def optimal_study(vehicle: VehicleSpec, cycle: DriveCycle, options: OptimalOptions = OptimalOptions(),
+                  schedules: dict[str, ShiftSchedule] | None = None) -> tuple[dict, dict[str, np.ndarray], Bound]:
+    """The bound, the optimum driven, each converter treatment, and the ``schedules`` (default dynamic
+    and economy as designed for ``vehicle``) in the model and driven.
+
+    Returns the summary (``optimal.json``), the gears per interval by name, and the bound.
+    """
+    bound = fuel_bound(vehicle, cycle, options)
+    fuel = bound.fuel_g()
+    driven_run = drive_gears(vehicle, cycle, bound.trace, bound.gears)
+    driven = driven_run.metrics
+    summary = {
+        "vehicle": vehicle.name, "cycle": cycle.name, "options": vars(options) | {"dwell_steps": options.dwell_steps},
+        "fuel_g": fuel, "fuel_economy_km_per_l": bound.economy_km_per_l(fuel, vehicle.fuel_density_kg_per_l),
+        "shifts": bound.sequence.shifts, "distance_m": bound.trace.distance_m,
+        "forward_fuel_g": forward_fuel_g(driven_run),
+        "forward_fuel_economy_km_per_l": driven.fuel_economy_km_per_l,
+        "forward_shifts": driven.shifts, "forward_hunting_events": driven.hunting_events,
+        "forward_rms_speed_error_kmh": driven.rms_speed_error_kmh,
+        "lacking_torque": bound.lacking(),
+        "converter_treatments": {mode: _treatment(vehicle, cycle, options, mode) for mode in CONVERTER_MODES},
+        "schedules": {},
+    }
+    gears = {"optimal": bound.gears}
+    schedules = schedules or {name: schedule_for(vehicle, name) for name in SCHEDULES}
+    for name, schedule in schedules.items():
+        run = drive(vehicle, cycle, schedule)
+        gears[name] = interval_gears(run, bound.trace)
+        model_fuel = bound.fuel_g(gears[name])
+        summary["schedules"][name] = {
+            "model_fuel_g": model_fuel, "gap_pct": gap_pct(model_fuel, fuel),
+            "model_shortfall_N_m_s": bound.shortfall_nms(gears[name]),
+            **forward_figures(run, driven.fuel_economy_km_per_l),
+        }
+    return summary, gears, bound
+
+
+def forward_figures(run: RunOutput, optimum_km_per_l: float) -> dict:
+    """A closed-loop run's fuel, km/l, shifts, hunting and gap (%) to the driven optimum."""
+    metrics = run.metrics
+    return {"forward_fuel_g": forward_fuel_g(run),
+            "forward_fuel_economy_km_per_l": metrics.fuel_economy_km_per_l,
+            "forward_gap_pct": gap_pct(optimum_km_per_l, metrics.fuel_economy_km_per_l),
+            "forward_shifts": metrics.shifts, "forward_hunting_events": metrics.hunting_events,
+            "forward_rms_speed_error_kmh": metrics.rms_speed_error_kmh}
+
+
+def forward_fuel_g(run: RunOutput) -> float:
+    """Fuel (g) a closed-loop run burnt."""
+    return float(run.result.signals["engine.fuelMass"].iloc[-1]) * G_PER_KG
+
+
+def _treatment(vehicle: VehicleSpec, cycle: DriveCycle, options: OptimalOptions, mode: str) -> dict:
+    """The bound with the converter treated as ``mode``, and that optimum driven through the FMUs."""
+    bound = fuel_bound(vehicle, cycle, OptimalOptions(**(vars(options) | {"converter": mode})))
+    fuel = bound.fuel_g()
+    driven = drive_gears(vehicle, cycle, bound.trace, bound.gears).metrics
+    return {"fuel_g": fuel, "fuel_economy_km_per_l": bound.economy_km_per_l(fuel, vehicle.fuel_density_kg_per_l),
+            "shifts": bound.sequence.shifts, "forward_fuel_economy_km_per_l": driven.fuel_economy_km_per_l,
+            "forward_hunting_events": driven.hunting_events}
+
+
+def write_study(summary: dict, gears: dict[str, np.ndarray], bound: Bound, out_dir: str | Path) -> list[Path]:
+    """``optimal.json``, ``gears.csv`` (time_s,gear of the optimum) and ``gears.png`` in ``out_dir``."""
+    from orchestrator.optimal.figure import plot_gears
+
+    out = Path(out_dir)
+    start = bound.trace.time_s[:-1]
+    rows = "".join(f"{t:g},{g}\n" for t, g in zip(start, bound.gears))
+    return [write_text(out / "optimal.json", json.dumps(summary, indent=2) + "\n"),
+            write_text(out / "gears.csv", "time_s,gear\n" + rows),
+            plot_gears(bound.trace, gears, out / "gears.png")]

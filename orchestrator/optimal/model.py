@@ -1,0 +1,143 @@
+"""The car backward-facing and quasi-static: from a speed trace and a gear to the fuel it takes.
+
+Per interval of the trace (mean speed, constant acceleration) and gear, the wheel force (road
+load and the inertia of car and wheels) is carried back through final drive and gearbox (their
+efficiencies dividing or multiplying by the direction of power flow), the turbine-side inertia is
+added, and the converter gives the engine speed and torque: ``slipping`` through its K-factor and
+torque-ratio tables as the plant has them, or ``locked`` (engine at the turbine speed, torque
+ratio 1, like the schedule design). The engine speed never falls below idle (the idle governor
+holds it; a converter then passes more than asked and the brakes take the rest). The engine and
+impeller inertia act through the speed change between consecutive intervals, so the cost of an
+interval depends on the previous gear too: ``fuel[k, i, j]`` is the fuel of interval ``k`` in
+gear ``j + 1`` after gear ``i + 1``. Fuel comes from the map; with the torque at or below the
+closed-throttle torque and the engine above idle the fuel is cut (0), as in the Engine model.
+Above full load the engine gives its full-load torque and the torque it lacks is kept as a
+shortfall (N m s) for a penalty; above the rev-limiter's start the point is impossible (inf).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from orchestrator.config import CONVERTER_MODES
+from orchestrator.cycles import DriveCycle
+from orchestrator.optimal.converter import Converter
+from orchestrator.schedules.locked_driveline import LockedDriveline
+from orchestrator.vehicles import VehicleSpec
+
+
+
+@dataclass(frozen=True, eq=False)
+class Trace:
+    """A speed trace on an even grid: ``time_s`` and ``speed`` (m/s) at the N + 1 grid points."""
+
+    time_s: np.ndarray
+    speed: np.ndarray
+
+    @classmethod
+    def from_cycle(cls, cycle: DriveCycle, step_s: float) -> Trace:
+        """``cycle`` sampled every ``step_s`` (s) from its start, linear between its samples."""
+        steps = max(1, round(cycle.duration_s / step_s))
+        time = cycle.time_s[0] + np.arange(steps + 1) * step_s
+        return cls(time, np.asarray(cycle.speed_at(time), float))
+
+    @property
+    def step_s(self) -> float:
+        return float(self.time_s[1] - self.time_s[0])
+
+    @property
+    def mean_speed(self) -> np.ndarray:
+        """Mean speed (m/s) of each of the N intervals."""
+        return 0.5 * (self.speed[1:] + self.speed[:-1])
+
+    @property
+    def acceleration(self) -> np.ndarray:
+        """Acceleration (m/s2) of each interval."""
+        return np.diff(self.speed) / self.step_s
+
+    @property
+    def distance_m(self) -> float:
+        return float(self.mean_speed.sum() * self.step_s)
+
+
+@dataclass(frozen=True, eq=False)
+class StageCosts:
+    """Fuel (kg) and full-load shortfall (N m s) per interval, previous gear and gear: (N, n, n);
+    the engine speed (rad/s) per interval and gear: (N, n). Impossible points have fuel inf."""
+
+    fuel: np.ndarray
+    shortfall: np.ndarray
+    engine_speed: np.ndarray
+
+    @property
+    def gears(self) -> int:
+        return self.fuel.shape[1]
+
+
+@dataclass(frozen=True, eq=False)
+class BackwardCar:
+    """The vehicle spec's car as the DP sees it; ``converter_mode`` is one of ``CONVERTER_MODES``."""
+
+    driveline: LockedDriveline
+    converter: Converter
+    gearbox_efficiency: float
+    final_drive_efficiency: float
+    engine_inertia: float
+    input_inertia: float
+    converter_mode: str = "slipping"
+
+    @classmethod
+    def from_spec(cls, spec: VehicleSpec, converter_mode: str = "slipping") -> BackwardCar:
+        if converter_mode not in CONVERTER_MODES:
+            raise ValueError(f"converter mode must be one of {', '.join(CONVERTER_MODES)}, not {converter_mode!r}")
+        get = spec.get
+        return cls(LockedDriveline.from_spec(spec), Converter.from_spec(spec), float(get("gearbox.efficiency")),
+                   float(get("final_drive.efficiency")),
+                   float(get("engine.inertia_kg_m2")) + float(get("engine.impeller_inertia_kg_m2")),
+                   float(get("gearbox.input_inertia_kg_m2")), converter_mode)
+
+    def turbine(self, trace: Trace) -> tuple[np.ndarray, np.ndarray]:
+        """Turbine speed (rad/s) and torque (N m) per interval and gear, (N, n)."""
+        car = self.driveline
+        v, a = trace.mean_speed[:, None], trace.acceleration[:, None]
+        force = (car.mass + car.wheel_inertia / car.wheel_radius**2) * a + np.where(v > 0, car.road_load(v), 0.0)
+        out = _through(force * car.wheel_radius, car.final_drive, self.final_drive_efficiency)
+        gear_in = _through(out, car.gear_ratios[None, :], self.gearbox_efficiency)
+        shaft_acceleration = a * car.gear_ratios * car.final_drive / car.wheel_radius
+        return (v * car.gear_ratios * car.final_drive / car.wheel_radius,
+                gear_in + self.input_inertia * shaft_acceleration)
+
+    def engine_point(self, trace: Trace) -> tuple[np.ndarray, np.ndarray]:
+        """Engine speed (rad/s, at least idle) and the torque the converter asks of it (N m), (N, n)."""
+        speed, torque = self.turbine(trace)
+        idle = self.driveline.engine.idle_speed
+        if self.converter_mode == "locked":
+            return np.maximum(speed, idle), torque
+        engine = np.maximum(self.converter.impeller_speed(speed, torque), idle)
+        return engine, self.converter.impeller_torque(engine, speed)
+
+    def stage_costs(self, trace: Trace, initial_speed: float | None = None) -> StageCosts:
+        """Fuel and shortfall of every interval for every previous gear and gear.
+
+        Before the first interval the engine turns at ``initial_speed`` (rad/s; default idle).
+        """
+        engine = self.driveline.engine
+        speed, load = self.engine_point(trace)
+        before = np.vstack([np.full((1, speed.shape[1]), engine.idle_speed if initial_speed is None
+                                    else initial_speed), speed[:-1]])
+        spin_up = self.engine_inertia * (speed[:, None, :] - before[:, :, None]) / trace.step_s
+        torque = load[:, None, :] + spin_up
+        at = np.broadcast_to(speed[:, None, :], torque.shape)
+        full = engine.brake_torque(1.0, at)
+        delivered = np.minimum(torque, full)
+        cut = (torque <= engine.brake_torque(0.0, at)) & (at > engine.idle_speed)
+        rate = np.where(cut, 0.0, np.maximum(engine.fuel_mass_flow(at, np.maximum(delivered, 0.0)), 0.0))
+        fuel = np.where(at > engine.top_speed, np.inf, rate * trace.step_s)
+        return StageCosts(fuel, np.maximum(torque - full, 0.0) * trace.step_s, speed)
+
+
+def _through(torque: np.ndarray, ratio: float | np.ndarray, efficiency: float) -> np.ndarray:
+    """Input torque (N m) of a gear stage giving output ``torque``: losses by the direction of power flow."""
+    return np.where(torque >= 0, torque / (ratio * efficiency), torque * efficiency / ratio)
