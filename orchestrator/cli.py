@@ -11,7 +11,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from orchestrator.config import (
-    ALGORITHMS, DESIGN_METHODS, DOWNSHIFT_RULES, WOT_MAX_DURATION_S, DesignOptions, RunConfig,
+    ALGORITHMS, CONVERTER_MODES, DESIGN_METHODS, DOWNSHIFT_RULES, WOT_MAX_DURATION_S, DesignOptions, OptimalOptions,
+    RunConfig,
 )
 from orchestrator.cycles.cycle import CYCLE_NAMES
 from orchestrator.export import FMU_DIR
@@ -177,6 +178,28 @@ def command_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_optimal(args: argparse.Namespace) -> int:
+    from orchestrator.cycles import load_cycle
+    from orchestrator.optimal.bound import optimal_study, write_study
+    from orchestrator.vehicles import load_vehicle
+
+    options = OptimalOptions(args.shift_penalty_g, args.min_dwell_s, args.converter)
+    summary, gears, bound = optimal_study(load_vehicle(args.vehicle), load_cycle(args.cycle), options)
+    written = write_study(summary, gears, bound, args.out)
+    lacking = summary["lacking_torque"]
+    print(f"fuel-optimal gears on {args.cycle}, {args.vehicle} car, converter {args.converter}")
+    print(f"  bound (DP model)  {summary['fuel_g']:7.2f} g  {summary['fuel_economy_km_per_l']:6.3f} km/l  "
+          f"{summary['shifts']} shifts; lacking torque {lacking['shortfall_N_m_s']:.1f} N m s "
+          f"in {lacking['intervals']} intervals")
+    print(f"  driven (FMUs)     {summary['forward_fuel_g']:7.2f} g  {summary['forward_fuel_economy_km_per_l']:6.3f} km/l  "
+          f"{summary['forward_shifts']} shifts, {summary['forward_hunting_events']} hunting")
+    for name, row in summary["schedules"].items():
+        print(f"  {name:8s} model {row['model_fuel_g']:7.2f} g (gap {row['gap_pct']:+5.2f} %), driven "
+              f"{row['forward_fuel_economy_km_per_l']:6.3f} km/l (gap {row['forward_gap_pct']:+5.2f} %)")
+    print("wrote " + ", ".join(str(path) for path in written))
+    return 0
+
+
 def _partial_written(error: SimulationError, path: Path, quoted_header: bool = False) -> SimulationError:
     """``error``, saying where the result recorded until it (``complete = false`` in its metadata) was written."""
     written = error.partial_result.write_csv(path, quoted_header=quoted_header)
@@ -305,6 +328,20 @@ def parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--docs", default=str(Path(__file__).resolve().parents[1] / "docs"),
                            help="docs folder that gets results.md and figures/reproduce/")
     reproduce.set_defaults(handler=command_reproduce)
+
+    optimal = commands.add_parser("optimal", help="fuel-optimal gear sequence of a cycle (dynamic programming), "
+                                  "driven, against the dynamic and economy schedules")
+    optimal.add_argument("--cycle", required=True, help="drive cycle name or CSV file (time_s,speed_kmh)")
+    optimal.add_argument("--vehicle", default=RunConfig.vehicle, help="vehicle name or TOML file (default %(default)s)")
+    optimal.add_argument("--shift-penalty-g", type=float, default=OptimalOptions.shift_penalty_g,
+                         help="price of a shift, g of fuel (default %(default)s)")
+    optimal.add_argument("--min-dwell-s", type=float, default=OptimalOptions.min_dwell_s,
+                         help="minimum time in a gear between shifts, s (default %(default)s)")
+    optimal.add_argument("--converter", choices=CONVERTER_MODES, default=OptimalOptions.converter,
+                         help="torque converter in the DP model: through its tables, or locked above idle "
+                         "(default %(default)s; optimal.json has both)")
+    optimal.add_argument("--out", required=True, help="folder for optimal.json, gears.csv and gears.png")
+    optimal.set_defaults(handler=command_optimal)
 
     simulate = commands.add_parser("simulate", help="simulate one co-simulation FMU (FMI 2 or 3) or an SSP system "
                                    "of them, inputs from a CSV, all outputs to a CSV (FMI cross-check format)")

@@ -79,10 +79,11 @@ class OptimalOptions:
     shortfall_penalty_g_per_nms: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("shift_penalty_g", "min_dwell_s", "shortfall_penalty_g_per_nms"):
+        for name, label in (("shift_penalty_g", "shift penalty (g)"), ("min_dwell_s", "minimum dwell (s)"),
+                            ("shortfall_penalty_g_per_nms", "shortfall penalty (g per N m s)")):
             value = getattr(self, name)
             if not (value >= 0 and value < float("inf")):
-                raise ValueError(f"{name.replace('_', ' ')} must be a finite number >= 0, got {value!r}")
+                raise ValueError(f"{label} must be a finite number >= 0, got {value!r}")
         if not (0 < self.step_s < float("inf")):
             raise ValueError(f"DP time step must be a finite number > 0 s, got {self.step_s!r}")
         if self.converter not in CONVERTER_MODES:

@@ -26,7 +26,7 @@ LAYERS = (
     ("schedules",),
     ("control", "reference_plant", "autotrans_log", "blocks", "plots"),
     ("run",),
-    ("ssp", "bench", "analysis"),
+    ("ssp", "bench", "analysis", "optimal"),
     ("simulate",),
     ("cli", "__main__"),
 )
