@@ -19,7 +19,8 @@ class Port:
     """One input or output of a component.
 
     ``unit`` uses the FMI/Modelica unit syntax (``"rad/s"``, ``"N.m"``, ``"1"``);
-    ``kind`` is ``"Real"``, ``"Integer"`` or ``"Boolean"`` (carried as float64).
+    ``kind`` is ``"Real"``, ``"Integer"``, ``"Enumeration"`` or ``"Boolean"``, every value carried
+    as float64 (integers of more than 53 bits lose their last digits). ``items`` are an enumeration's (name, value) pairs.
     """
 
     name: str
@@ -27,6 +28,17 @@ class Port:
     description: str = ""
     kind: str = "Real"
     start: float = 0.0
+    items: tuple[tuple[str, int], ...] = ()
+
+    def value_of(self, value: str | float) -> float:
+        """``value`` as the number this port carries: an enumeration takes an item name or a number."""
+        if isinstance(value, str) and self.items:
+            named = dict(self.items)
+            if value.strip() in named:
+                return float(named[value.strip()])
+            raise ValueError(f"{value!r} is no item of enumeration {self.name!r} (items: "
+                             + ", ".join(f"{name} = {number}" for name, number in self.items) + ")")
+        return float(value)
 
 
 class Component(ABC):

@@ -1,18 +1,22 @@
 """Run one co-simulation FMU, or an SSP system of FMUs, on its own, with inputs from a CSV.
 
-Like ``fmpy simulate``: the inputs are sampled at the start of each macro step and held
-over it (Real columns interpolated linearly, Integer and Boolean ones held from the last
-row at or before that time; outside the table its first and last rows hold); inputs
-without a column keep their start values. The result has every output: an FMU's by its
-variable names, an SSP's as ``component.output``.
+Like ``fmpy simulate``: the start, stop and step come from the FMU's default experiment and
+its fixed internal step unless given. The inputs are sampled at the start of each macro step
+and held over it (Real columns interpolated linearly, Integer, Enumeration and Boolean ones
+held from the last row at or before that time; outside the table its first and last rows
+hold); inputs without a column keep their start values. The result has every numeric output:
+an FMU's by its variable names, an SSP's as ``component.output``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from fmpy.model_description import DefaultExperiment
 
 from orchestrator.component import Port, PythonBlock
 from orchestrator.experiment import Experiment, run_experiment
@@ -24,20 +28,19 @@ from orchestrator.system import Signal, System
 
 TIME_COLUMNS = ("time", "time_s")
 INPUTS = "inputs"  # the name of the block that plays the CSV
-DEFAULT_STOP = 1.0  # s, FMPy's default too
+DEFAULT_SPAN = 1.0  # s from the start to the default stop, FMPy's default too
 DEFAULT_STEPS = 500  # macro steps when neither the FMU nor the user gives a step size
 
 
 class InputTable(PythonBlock):
-    """Outputs the table's values at the start of each step: Real linear, Integer/Boolean held."""
+    """Outputs the table's values at the start of each step: Real linear, the others held."""
 
     inputs = ()
     feedthrough: dict[str, tuple[str, ...]] = {}
 
     def __init__(self, time: np.ndarray, columns: dict[str, np.ndarray], ports: dict[str, Port],
                  name: str = INPUTS):
-        self.outputs = tuple(Port(c, ports[c].unit, ports[c].description, ports[c].kind, float(v[0]))
-                             for c, v in columns.items())
+        self.outputs = tuple(replace(ports[c], start=float(v[0])) for c, v in columns.items())
         super().__init__(name)
         self.time = time
         self.columns = list(columns.values())
@@ -55,11 +58,17 @@ class InputTable(PythonBlock):
             self.y[i] = np.interp(t, self.time, values) if linear else values[held]
 
 
-def read_inputs(path: str | Path, ports: dict[str, Port]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """The time column and one column per input of a CSV; ``ports`` are the inputs that may appear."""
+def read_inputs(path: str | Path, ports: dict[str, Port], texts: Sequence[str] = ()
+                ) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, str]]:
+    """The time column, one number column per input, and the value of each String input column.
+
+    ``ports`` are the inputs that may appear; an enumeration's cells are item names or numbers,
+    a Boolean's numbers or true/false. ``texts`` are the String inputs that may appear: each is
+    set once before the run, so its column must hold one value.
+    """
     path = Path(path)
     try:
-        table = pd.read_csv(path)
+        table = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
     except (OSError, ValueError) as error:
         raise ValueError(f"{path}: cannot read the input CSV: {error}") from None
     if table.empty or table.columns[0].strip() not in TIME_COLUMNS:
@@ -67,79 +76,150 @@ def read_inputs(path: str | Path, ports: dict[str, Port]) -> tuple[np.ndarray, d
                          f"{table.columns[0] if len(table.columns) else 'missing'!r}")
     table.columns = [c.strip() for c in table.columns]
     for name in table.columns[1:]:
-        if name not in ports:
-            raise ValueError(f"{path}: column {name!r} is no input" + did_you_mean(name, ports, "the inputs"))
-    for name in table.columns:
-        values = pd.to_numeric(table[name], errors="coerce").to_numpy(dtype=float)
-        bad = np.flatnonzero(~np.isfinite(values))
-        if bad.size:
-            raise ValueError(f"{path}: line {bad[0] + 2}, column {name!r}: {table[name].iloc[bad[0]]!r} is not "
-                             "a finite number")
-        table[name] = values
-    time = table[table.columns[0]].to_numpy()
+        if name not in ports and name not in texts:
+            raise ValueError(f"{path}: column {name!r} is no input" + did_you_mean(name, [*ports, *texts], "the inputs"))
+    strings = {name: _one_text(path, name, table[name]) for name in table.columns[1:] if name in texts}
+    numbers = {name: _numbers(path, name, table[name], ports.get(name)) for name in table.columns if name not in texts}
+    time = numbers.pop(table.columns[0])
     if np.any(np.diff(time) <= 0):
         line = int(np.flatnonzero(np.diff(time) <= 0)[0]) + 3
         raise ValueError(f"{path}: line {line}: time must increase strictly")
-    return time, {name: table[name].to_numpy() for name in table.columns[1:]}
+    return time, numbers, strings
+
+
+def _numbers(path: Path, name: str, cells: pd.Series, port: Port | None) -> np.ndarray:
+    """A column as numbers: enumeration items by name or number, Booleans also as true/false."""
+    cells = cells.str.strip()
+    if port is not None and port.kind == "Boolean":
+        cells = cells.str.lower().replace({"true": "1", "false": "0"})
+    values = np.array(pd.to_numeric(cells, errors="coerce"), dtype=float)
+    for row in np.flatnonzero(~np.isfinite(values)):
+        if port is None or not port.items:
+            raise ValueError(f"{path}: line {row + 2}, column {name!r}: {cells.iloc[row]!r} is not a finite number")
+        try:
+            values[row] = port.value_of(cells.iloc[row])
+        except ValueError as error:
+            raise ValueError(f"{path}: line {row + 2}, column {name!r}: {error}") from None
+    return values
+
+
+def _one_text(path: Path, name: str, cells: pd.Series) -> str:
+    changed = np.flatnonzero(cells.to_numpy() != cells.iloc[0])
+    if changed.size:
+        raise ValueError(f"{path}: line {changed[0] + 2}, column {name!r}: the String input changes from "
+                         f"{cells.iloc[0]!r} to {cells.iloc[changed[0]]!r}; a String input is set once, before the "
+                         "run (signals are numbers), so its column must hold one value")
+    return str(cells.iloc[0])
+
+
+@dataclass(frozen=True)
+class ModelExperiment:
+    """What the model says about its experiment: start, stop and step (s), each with where it comes from.
+
+    ``fixed_steps``: component -> its ``fixedInternalStepSize``; the macro step must be a whole
+    multiple of each.
+    """
+
+    start: float | None
+    stop: float | None
+    step: float | None
+    source: str
+    fixed_steps: Mapping[str, float] = field(default_factory=dict)
 
 
 def simulate(path: str | Path, inputs: str | Path | None = None, stop_time: float | None = None,
-             step_size: float | None = None) -> Result:
-    """Simulate an FMU (``.fmu``) or an SSP system (``.ssp``/``.ssd``) from its default experiment on.
+             step_size: float | None = None, start_time: float | None = None) -> Result:
+    """Simulate an FMU (``.fmu``) or an SSP system (``.ssp``/``.ssd``), as ``fmpy simulate`` does.
 
-    ``stop_time`` defaults to the default experiment's, then the last input time, then 1 s;
-    ``step_size`` to the FMU's default step (for an SSP the smallest of its FMUs'), then 1/500 of
-    the run. Raises ``SimulationError`` with the partial result if a component fails.
+    ``start_time`` defaults to the default experiment's, else 0; ``stop_time`` to the default
+    experiment's, else the last input time, else 1 s after the start; ``step_size`` to the FMU's
+    ``fixedInternalStepSize``, else its default step (for an SSP the smallest of its FMUs'), else
+    1/500 of the run. Raises ``ValueError`` for a stop at or before the start or a step that is no
+    multiple of a fixed internal step, ``SimulationError`` with the partial result if a component fails.
     """
     path = Path(path)
     if path.suffix.lower() in (".ssp", ".ssd"):
         with read_ssp(path) as ssp:
-            return _run(path, *_ssp_system(ssp, inputs), inputs, stop_time, step_size)
-    return _run(path, *_fmu_system(path, inputs), inputs, stop_time, step_size)
+            return _run(path, *_ssp_system(ssp, inputs), inputs, start_time, stop_time, step_size)
+    return _run(path, *_fmu_system(path, inputs), inputs, start_time, stop_time, step_size)
 
 
-def _run(path: Path, system: System, start: float, stop: float | None, step: float | None,
-         inputs: str | Path | None, stop_time: float | None, step_size: float | None) -> Result:
-    table = system.components.get(INPUTS)
-    stop = stop_time if stop_time is not None else stop or (table.time[-1] if table else DEFAULT_STOP)
-    step = step_size if step_size is not None else step or (stop - start) / DEFAULT_STEPS
+def _run(path: Path, system: System, model: ModelExperiment, inputs: str | Path | None,
+         start_time: float | None, stop_time: float | None, step_size: float | None) -> Result:
+    start, stop, step = _times(path, system, model, start_time, stop_time, step_size)
     driven = system.drivers()
     for name, component in system.components.items():
         for port in component.input_names():
             if Signal(name, port) not in driven and Signal(name, port) not in system.fixed:
                 system.fix(f"{name}.{port}")  # held at its start value
-    record = [f"{n}.{p}" for n, c in system.components.items() if n != INPUTS for p in c.output_names()]
-    experiment = Experiment(stop_time=stop, start_time=start, step_size=step, record=record)
-    return run_experiment(system, experiment, {"simulated": str(path), "inputs": None if inputs is None else str(inputs)})
+    outputs = {f"{n}.{p.name}" if c.prefixed else p.name: p
+               for n, c in system.components.items() if n != INPUTS for p in c.outputs}
+    experiment = Experiment(stop_time=stop, start_time=start, step_size=step, record=list(outputs))
+    enumerations = {signal: dict(port.items) for signal, port in outputs.items() if port.items}
+    return run_experiment(system, experiment, {"simulated": str(path), "inputs": None if inputs is None else str(inputs),
+                                               **({"enumerations": enumerations} if enumerations else {})})
 
 
-def _fmu_system(path: Path, inputs: str | Path | None):
+def _times(path: Path, system: System, model: ModelExperiment, start_time: float | None, stop_time: float | None,
+           step_size: float | None) -> tuple[float, float, float]:
+    """Start, stop and step of the run, from the arguments, the model, the input table, in this order."""
+    start, start_from = ((start_time, "given") if start_time is not None else
+                         (model.start, f"the startTime of {model.source}") if model.start is not None else (0.0, "default"))
+    table = system.components.get(INPUTS)
+    if stop_time is not None:
+        stop, stop_from = stop_time, "given"
+    elif model.stop is not None:
+        stop, stop_from = model.stop, f"the stopTime of {model.source}"
+    elif table is not None and table.time[-1] > start:
+        stop, stop_from = float(table.time[-1]), "the last input time"
+    else:
+        stop, stop_from = start + DEFAULT_SPAN, f"{DEFAULT_SPAN:g} s after the start"
+    if stop <= start:
+        raise ValueError(f"{path}: the stop time {stop:g} s ({stop_from}) is at or before the start time {start:g} s "
+                         f"({start_from}); give a stop time after {start:g} s")
+    step = step_size if step_size is not None else model.step or (stop - start) / DEFAULT_STEPS
+    for component, fixed in model.fixed_steps.items():
+        if abs(step / fixed - round(step / fixed)) > 1e-9 or round(step / fixed) < 1:
+            raise ValueError(f"{path}: the step {step:g} s is no whole multiple of the fixedInternalStepSize "
+                             f"{fixed:g} s of component {component!r}; give a step of {fixed:g} s or a multiple of it")
+    return start, stop, step
+
+
+def _fmu_system(path: Path, inputs: str | Path | None) -> tuple[System, ModelExperiment]:
     fmu = FmuSlave(path.stem, path)
     fmu.prefixed = False  # its outputs go by their variable names
     system = System([fmu])
     if inputs is not None:
-        time, columns = read_inputs(inputs, {p.name: p for p in fmu.inputs})
-        system.add(InputTable(time, columns, {p.name: p for p in fmu.inputs}))
+        ports = {p.name: p for p in fmu.inputs}
+        texts = [v.name for v in fmu.variables.values() if v.causality == "input" and v.type == "String"]
+        time, columns, strings = read_inputs(inputs, ports, texts)
+        fmu.parameters.update(strings)  # a String input is set once, as a parameter is
+        if columns:
+            system.add(InputTable(time, columns, ports))
         for column in columns:
             system.connect(f"{INPUTS}.{column}", f"{fmu.name}.{column}")
-    experiment = fmu.description.defaultExperiment
-    start, stop, step = ((experiment.startTime, experiment.stopTime, experiment.stepSize) if experiment
-                         else (None, None, None))
-    return system, float(start or 0.0), _number(stop), _number(step)
+    experiment = fmu.description.defaultExperiment or DefaultExperiment()
+    fixed = _number(fmu.description.coSimulation.fixedInternalStepSize)
+    return system, ModelExperiment(_number(experiment.startTime), _number(experiment.stopTime),
+                                   fixed or _number(experiment.stepSize), f"the DefaultExperiment of {path.name}",
+                                   {fmu.name: fixed} if fixed else {})
 
 
-def _ssp_system(ssp: SspSystem, inputs: str | Path | None):
+def _ssp_system(ssp: SspSystem, inputs: str | Path | None) -> tuple[System, ModelExperiment]:
     blocks, connections = [], []
     if inputs is not None:
         probe = ssp.build()  # the FMU ports behind the open connectors, for their kinds and units
         ports = {c: probe.port(targets[0]) for c, targets in ssp.inputs.items()}
-        time, columns = read_inputs(inputs, ports)
+        time, columns, _ = read_inputs(inputs, ports)
         blocks = [InputTable(time, columns, ports)]
         connections = [f"{INPUTS}.{column} -> {ssp.name}.{column}" for column in columns]
     system = ssp.build(blocks, connections)
-    steps = [_number(c.description.defaultExperiment.stepSize) for c in system.components.values()
-             if isinstance(c, FmuSlave) and c.description.defaultExperiment]
-    return system, ssp.start_time, ssp.stop_time, min((s for s in steps if s), default=None)
+    fmus = {n: c for n, c in system.components.items() if isinstance(c, FmuSlave)}
+    fixed = {n: s for n, c in fmus.items() if (s := _number(c.description.coSimulation.fixedInternalStepSize))}
+    steps = [fixed.get(n) or _number(c.description.defaultExperiment.stepSize) for n, c in fmus.items()
+             if n in fixed or c.description.defaultExperiment]
+    return system, ModelExperiment(ssp.start_time, ssp.stop_time, min((s for s in steps if s), default=None),
+                                   f"the DefaultExperiment of {ssp.name}", fixed)
 
 
 def _number(text) -> float | None:

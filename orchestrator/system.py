@@ -146,9 +146,19 @@ class System:
         self.connections.append(connection)
         return connection
 
-    def fix(self, input: str, value: float | None = None) -> None:
-        """Hold an unconnected input at ``value``; ``None`` means the port's start value."""
-        self.fixed[Signal.parse(input)] = None if value is None else float(value)
+    def fix(self, input: str, value: float | str | None = None) -> None:
+        """Hold an unconnected input at ``value`` (an enumeration's also by item name); ``None``: its start value."""
+        signal = Signal.parse(input)
+        if isinstance(value, str):
+            port = self.port(signal, "input")
+            if not port.items:
+                raise SystemDescriptionError(f"{input!r} must be a number, not {value!r} (a {port.kind} input; only "
+                                             "an enumeration takes an item name)")
+            try:
+                value = port.value_of(value)
+            except ValueError as error:
+                raise SystemDescriptionError(f"{input!r}: {error}") from None
+        self.fixed[signal] = None if value is None else float(value)
 
     def port(self, signal: str | Signal, direction: str = "port") -> Port:
         """The port named ``signal``; ``direction`` ("input", "output" or "port") restricts it."""
@@ -245,9 +255,13 @@ class System:
                 raise SystemDescriptionError(f"connection {connection!r} must be a string 'a.output -> b.input'")
             system.connect(connection)
         for signal, value in data.get("inputs", {}).items():
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise SystemDescriptionError(f"[inputs] {signal!r} must be a number, not {value!r}")
-            system.fix(signal, value)
+            if isinstance(value, bool) or not isinstance(value, int | float | str):
+                raise SystemDescriptionError(f"[inputs] {signal!r} must be a number (or an enumeration item), "
+                                             f"not {value!r}")
+            try:
+                system.fix(signal, value)
+            except SystemDescriptionError as error:
+                raise SystemDescriptionError(f"[inputs] {error}") from None
         return system
 
     def _port_problem(self, signal: Signal, direction: str) -> str | None:

@@ -90,6 +90,12 @@ def _problem(root: ET.Element) -> str | None:
     return _variable_problem([] if variables is None else list(variables), version.startswith("3."))
 
 
+#: the rule an FMI 2.0 alias set must keep, cited in refusals
+ALIAS_RULE = ("FMI 2.0.4 section 2.2.7: variables of one base type that share a value reference are aliases, and at "
+              "most one variable of an alias set may be set with fmi2Set{Type} (an input or a parameter; "
+              "fmi-standard issue 436)")
+
+
 def _variable_problem(variables: list[ET.Element], fmi3: bool) -> str | None:
     names: set[str] = set()
     owners: dict[tuple[str, str], ET.Element] = {}
@@ -104,15 +110,31 @@ def _variable_problem(variables: list[ET.Element], fmi3: bool) -> str | None:
         names.add(name)
         key = ("", reference) if fmi3 else (_fmi2_type(variable), reference)
         other = owners.setdefault(key, variable)
-        if other is not variable and (fmi3 or _settable(variable) or _settable(other)):
-            rule = ("FMI 3.0 value references must be unique" if fmi3 else
-                    "FMI 2.0 lets only alias variables share one, and an input or parameter cannot be an alias")
-            return (f"gives the value reference {reference} to both {other.get('name')!r} and {name!r}; {rule}")
+        if other is variable:
+            continue
+        both = f"gives the value reference {reference} to both {other.get('name')!r} and {name!r}"
+        if fmi3:
+            return f"{both}; FMI 3.0 value references must be unique (aliases are <Alias> elements)"
+        if _type(variable) != _type(other):
+            return (f"{both}, aliases of different types ({_type(other)} and {_type(variable)}); "
+                    f"aliases must have one type: {ALIAS_RULE}")
+        if _settable(variable) and _settable(other):
+            return (f"{both}, a {other.get('causality')} and a {variable.get('causality')}; {ALIAS_RULE}")
+        if _settable(variable):
+            owners[key] = variable  # the one settable member stands for its set
     return None
 
 
 def _fmi2_type(variable: ET.Element) -> str:
     return next((_FMI2_TYPES[child.tag] for child in variable if child.tag in _FMI2_TYPES), "")
+
+
+def _type(variable: ET.Element) -> str:
+    """The FMI 2.0 type element of a variable, with its declared type (``Enumeration DrivingMode``)."""
+    element = next((child for child in variable if child.tag in _FMI2_TYPES), None)
+    if element is None:
+        return ""
+    return " ".join(filter(None, (element.tag, element.get("declaredType") if element.tag == "Enumeration" else None)))
 
 
 def _settable(variable: ET.Element) -> bool:

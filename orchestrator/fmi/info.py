@@ -8,11 +8,12 @@ from fmpy import read_model_description
 
 from orchestrator.fmi.archive import check_archive
 from orchestrator.fmi.description import check_description
+from orchestrator.fmi.slave import items
 
 CAPABILITIES = ("canHandleVariableCommunicationStepSize", "canGetAndSetFMUstate", "canSerializeFMUstate",
                 "canInterpolateInputs", "providesDirectionalDerivative", "providesAdjointDerivatives",
-                "providesIntermediateUpdate", "hasEventMode", "needsCompletedIntegratorStep")
-_COLUMNS = ("name", "causality", "variability", "type", "unit", "start", "description")
+                "providesIntermediateUpdate", "hasEventMode", "needsCompletedIntegratorStep", "needsExecutionTool")
+_COLUMNS = ("name", "causality", "variability", "type", "unit", "start", "alias of", "description")
 
 
 def describe_fmu(path: str | Path, all_variables: bool = False) -> str:
@@ -29,6 +30,8 @@ def describe_fmu(path: str | Path, all_variables: bool = False) -> str:
     for kind, interface in (("co-simulation", md.coSimulation), ("model exchange", md.modelExchange)):
         if interface is not None:
             flags = [name for name in CAPABILITIES if getattr(interface, name, False) is True]
+            fixed = getattr(interface, "fixedInternalStepSize", None)
+            flags += [f"fixedInternalStepSize {fixed}"] if fixed is not None else []
             lines.append(f"  {kind:<16} {interface.modelIdentifier}: {', '.join(flags) or 'no optional capabilities'}")
     experiment = md.defaultExperiment
     if experiment is not None:
@@ -36,8 +39,10 @@ def describe_fmu(path: str | Path, all_variables: bool = False) -> str:
                  if getattr(experiment, key) is not None]
         lines.append(f"  {'experiment':<16} {', '.join(given) or 'empty'}")
     shown = [v for v in md.modelVariables if all_variables or v.causality in ("input", "output")]
-    rows = [[str(value) for value in (v.name, v.causality, v.variability, v.type, _unit(v),
-                                      "" if v.start is None else v.start, v.description or "")] for v in shown]
+    aliases = _aliases(md)
+    rows = [[str(value) for value in (v.name, v.causality, v.variability, _type(v), _unit(v),
+                                      "" if v.start is None else v.start, aliases.get(v.name, ""),
+                                      v.description or "")] for v in shown]
     counts = {c: sum(v.causality == c for v in md.modelVariables) for c in ("parameter", "local", "independent")}
     lines.append(f"variables: {len(md.modelVariables)} ("
                  + ", ".join(f"{n} {c}" for c, n in counts.items() if n)
@@ -45,7 +50,31 @@ def describe_fmu(path: str | Path, all_variables: bool = False) -> str:
     widths = [max(len(row[i]) for row in [list(_COLUMNS), *rows]) for i in range(len(_COLUMNS) - 1)]
     for row in [list(_COLUMNS), *rows]:
         lines.append("  " + "  ".join(cell.ljust(width) for cell, width in zip(row, widths)) + "  " + row[-1])
+    enumerations = {v.declaredType.name: v.declaredType for v in shown if items(v)}
+    lines += [f"enumeration {name}: " + ", ".join(f"{item.name} = {item.value}" for item in declared.items)
+              for name, declared in enumerations.items()]
+    if any(v.type == "String" and v.causality in ("input", "output") for v in md.modelVariables):
+        lines.append("String inputs are set once, before the run (as parameters); String outputs are not recorded")
     return "\n".join(lines)
+
+
+def _type(variable) -> str:
+    declared = variable.declaredType.name if variable.type == "Enumeration" and variable.declaredType else ""
+    return f"{variable.type} {declared}".strip()
+
+
+def _aliases(md) -> dict[str, str]:
+    """Variable name -> the first variable of its FMI 2.0 alias set (one type, one value reference)."""
+    if not md.fmiVersion.startswith("2."):
+        return {}
+    first: dict[tuple[str, int], str] = {}
+    aliases = {}
+    for v in md.modelVariables:
+        key = ("Integer" if v.type == "Enumeration" else v.type, v.valueReference)
+        if key in first:
+            aliases[v.name] = first[key]
+        first.setdefault(key, v.name)
+    return aliases
 
 
 def _unit(variable) -> str:

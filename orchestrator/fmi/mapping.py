@@ -23,13 +23,14 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from orchestrator.component import Component, Port
-from orchestrator.fmi.slave import FmuSlave
+from orchestrator.fmi.slave import KINDS, FmuSlave
 from orchestrator.names import did_you_mean
 from orchestrator.units import BASE_UNITS, UNITS, Unit, UnitError, conversion, si_name
 
@@ -110,6 +111,11 @@ class MappedFmu(Component):
                 raise MappingError(f"{self._where}: role {role!r} is {_a(expected)} of {self._replaces.path.name}, "
                                    f"but {name!r} is {_a(variable.variability)} {variable.causality} of the FMU; "
                                    f"map it onto {_a(expected)}")
+            if expected is not None and _kind(variable) != _kind(self._replaces.variables[role]):
+                raise MappingError(f"{self._where}: role {role!r} is {self._replaces.variables[role].type} in "
+                                   f"{self._replaces.path.name}, but {name!r} is {variable.type}; map it onto a "
+                                   f"variable of kind {_kind(self._replaces.variables[role])} (an Enumeration or "
+                                   "any integer type maps onto an Integer role)")
             role_of[name] = role
         unmapped = {v.name for v in (*slave.inputs, *slave.outputs)} - set(role_of)
         for role, name in self.ports.items():
@@ -163,7 +169,7 @@ class MappedFmu(Component):
         role = role_of.get(port.name, port.name)
         variable = self._slave.variables[port.name]
         if port.kind != "Real":
-            return Port(role, port.unit, port.description, port.kind, port.start), ((1.0, 0.0), (1.0, 0.0))
+            return replace(port, name=role), ((1.0, 0.0), (1.0, 0.0))
         unit = units.get(role) or self._role_unit(role, variable)
         to_role = self._conversion(port.unit, unit, role, port.name)
         into_fmu = (1 / to_role[0], -to_role[1] / to_role[0])
@@ -236,6 +242,12 @@ def mapped_fmu(name: str, path: str | Path, parameters: Mapping[str, float] | No
     """The FMU at ``path`` (``parameters`` by its own names) mapped onto the roles of the FMU ``replaces``."""
     return MappedFmu(FmuSlave(name, path, parameters), ports, units,
                      FmuSlave(name, replaces) if replaces is not None else None, role_parameters)
+
+
+def _kind(variable: Any) -> str:
+    """What a variable carries: Real, Integer (every integer type and Enumeration), Boolean or String."""
+    kind = KINDS.get(variable.type, variable.type)
+    return "Integer" if kind == "Enumeration" else kind
 
 
 def _unit_name(variable: Any) -> str:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import shutil
+import warnings
 from collections.abc import Mapping
 from functools import partial
 from pathlib import Path
@@ -34,12 +35,20 @@ from orchestrator.names import did_you_mean
 #: FMI status labels; the last one stands for an FMI 3 doStep that set terminateSimulation
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending", "a request to terminate the simulation")
 TERMINATE_REQUESTED = len(STATUS) - 1
-#: the port kind of each FMI 2 and FMI 3 variable type the slave can exchange
-KINDS = {"Real": "Real", "Float64": "Real", "Integer": "Integer", "Int32": "Integer", "Boolean": "Boolean"}
+#: the port kind of each FMI 2 and FMI 3 variable type the master carries (String: see ``FmuSlave``)
+KINDS = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Boolean": "Boolean", "Enumeration": "Enumeration",
+         **{name: "Integer" for name in ("Integer", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64",
+                                         "UInt64")}}
+SUPPORTED = ("Real, Integer, Enumeration, Boolean and String (FMI 3: Float32/64, Int8 to UInt64, Enumeration, "
+             "Boolean, String)")
 
 
 class FmuError(RuntimeError):
     """An FMU that cannot be used or that failed, with the FMU and what to do named."""
+
+
+class FmuWarning(UserWarning):
+    """Something of an FMU the run leaves out, such as String outputs, which no signal can carry."""
 
 
 def _unit(variable) -> str:
@@ -49,12 +58,19 @@ def _unit(variable) -> str:
     return unit or "1"
 
 
+def items(variable) -> tuple[tuple[str, int], ...]:
+    """An enumeration variable's (item name, value) pairs; empty for other types."""
+    if variable.type != "Enumeration" or variable.declaredType is None:
+        return ()
+    return tuple((item.name, int(item.value)) for item in variable.declaredType.items)
+
+
 def _port(variable) -> Port:
     start = variable.start
     if isinstance(start, str):
         start = {"true": 1.0, "false": 0.0}.get(start.lower(), start)
     return Port(variable.name, _unit(variable), variable.description or "", KINDS[variable.type],
-                float(start) if start is not None else 0.0)
+                float(start) if start is not None else 0.0, items(variable))
 
 
 class _Buffer:
@@ -64,9 +80,9 @@ class _Buffer:
     says they are all of them, in order, so no gather or scatter is needed.
     """
 
-    def __init__(self, variables, positions, kind, n_ports, ctype, dtype):
+    def __init__(self, variables, positions, n_ports, ctype, dtype):
         self.positions = np.asarray(positions, dtype=np.intp)
-        self.whole = kind == "Real" and list(positions) == list(range(n_ports))
+        self.whole = dtype is np.float64 and list(positions) == list(range(n_ports))
         self.count = len(variables)
         self.vrs = (ctypes.c_uint * max(self.count, 1))(*[v.valueReference for v in variables])
         self.values = np.zeros(max(self.count, 1), dtype=dtype)
@@ -74,13 +90,14 @@ class _Buffer:
 
 
 class _Fmi2:
-    """FMI 2.0 calls: fmpy's FMU2Slave, Real/Integer/Boolean."""
+    """FMI 2.0 calls: fmpy's FMU2Slave; an Enumeration is set and read as an Integer."""
 
     slave_class = FMU2Slave
     prefix = "fmi2"
-    #: port kind -> (FMI type name, ctypes type, numpy dtype)
+    #: variable type -> (type in the C function names, ctypes type, numpy dtype)
     types = {"Real": ("Real", ctypes.c_double, np.float64), "Integer": ("Integer", ctypes.c_int, np.int32),
-             "Boolean": ("Boolean", ctypes.c_int, np.int32)}
+             "Enumeration": ("Integer", ctypes.c_int, np.int32), "Boolean": ("Boolean", ctypes.c_int, np.int32),
+             "String": ("String", None, None)}
     #: whether get/set calls take the number of values after the values (FMI 3 does, for arrays)
     counts_values = False
 
@@ -99,13 +116,13 @@ class _Fmi2:
         self._callbacks = callbacks  # kept alive as long as the instance
         self.fmu.instantiate(callbacks=callbacks)
 
-    def initialization(self, start_time: float) -> list:
-        return [("setupExperiment", lambda: self.fmu.setupExperiment(startTime=start_time)),
+    def initialization(self, start_time: float, tolerance: float | None) -> list:
+        return [("setupExperiment", lambda: self.fmu.setupExperiment(tolerance=tolerance, startTime=start_time)),
                 ("enterInitializationMode", self.fmu.enterInitializationMode)]
 
-    def transfer(self, verb: str, kind: str, buffer: _Buffer):
+    def transfer(self, verb: str, fmi_type: str, buffer: _Buffer):
         """``fmi<N>Set<Type>``/``fmi<N>Get<Type>`` of ``buffer``, as a call without arguments."""
-        function = getattr(self.fmu.dll, f"{self.prefix}{verb}{self.types[kind][0]}")
+        function = getattr(self.fmu.dll, f"{self.prefix}{verb}{self.types[fmi_type][0]}")
         counts = (buffer.count,) if self.counts_values else ()
         return partial(function, self.fmu.component, buffer.vrs, buffer.count, buffer.pointer, *counts)
 
@@ -115,20 +132,25 @@ class _Fmi2:
 
 
 class _Fmi3(_Fmi2):
-    """FMI 3.0 calls: fmpy's FMU3Slave, Float64/Int32/Boolean, no event mode."""
+    """FMI 3.0 calls: fmpy's FMU3Slave, no event mode; an Enumeration is set and read as an Int64."""
 
     slave_class = FMU3Slave
     prefix = "fmi3"
-    types = {"Real": ("Float64", ctypes.c_double, np.float64), "Integer": ("Int32", ctypes.c_int32, np.int32),
-             "Boolean": ("Boolean", ctypes.c_bool, np.bool_)}
+    types = {"Float64": ("Float64", ctypes.c_double, np.float64), "Float32": ("Float32", ctypes.c_float, np.float32),
+             **{f"{sign}Int{bits}": (f"{sign}Int{bits}", getattr(ctypes, f"c_{sign.lower()}int{bits}"),
+                                     getattr(np, f"{sign.lower()}int{bits}"))
+                for sign in ("", "U") for bits in (8, 16, 32, 64)},
+             "Enumeration": ("Int64", ctypes.c_int64, np.int64), "Boolean": ("Boolean", ctypes.c_bool, np.bool_),
+             "String": ("String", None, None)}
     counts_values = True
 
     def instantiate(self) -> None:
         self.fmu.instantiate(eventModeUsed=False, earlyReturnAllowed=False,
                              logMessage=lambda env, status, category, text: self._log(status, text))
 
-    def initialization(self, start_time: float) -> list:
-        return [("enterInitializationMode", lambda: self.fmu.enterInitializationMode(startTime=start_time))]
+    def initialization(self, start_time: float, tolerance: float | None) -> list:
+        return [("enterInitializationMode",
+                 lambda: self.fmu.enterInitializationMode(tolerance=tolerance, startTime=start_time))]
 
     def stepper(self):
         do_step, component = self.fmu.dll.fmi3DoStep, self.fmu.component
@@ -148,11 +170,15 @@ BINDINGS = {"2.0": _Fmi2, "3.0": _Fmi3}
 class FmuSlave(Component):
     """A co-simulation FMU with named, unit-carrying inputs and outputs.
 
-    ``parameters`` maps the FMU's own parameter names to values, set before
-    initialisation. Feedthrough comes from the model description's output dependencies.
+    ``parameters`` maps the FMU's own parameter names to values, set before initialisation;
+    an enumeration takes an item name or a number. Feedthrough comes from the model
+    description's output dependencies. String variables are no ports, as the master carries
+    numbers: a String parameter or input is set once, by ``parameters`` (an input is then held
+    at that value, else at its start value); String outputs are left out, named in one
+    ``FmuWarning``.
     """
 
-    def __init__(self, name: str, path: str | Path, parameters: Mapping[str, float] | None = None,
+    def __init__(self, name: str, path: str | Path, parameters: Mapping[str, float | str] | None = None,
                  sample_time: float | None = None):
         self.name = name
         self.path = Path(path)
@@ -167,16 +193,17 @@ class FmuSlave(Component):
         self._binding_type = self._binding_for(description)
         self.description = description
         self.variables = {v.name: v for v in description.modelVariables}
-        inputs = [v for v in description.modelVariables if v.causality == "input"]
-        outputs = [v for v in description.modelVariables if v.causality == "output"]
+        inputs = [v for v in description.modelVariables if v.causality == "input" and v.type != "String"]
+        outputs = [v for v in description.modelVariables if v.causality == "output" and v.type != "String"]
         self._check_port_types(inputs + outputs)
+        self._warn_about_string_outputs()
         self.inputs = tuple(_port(v) for v in inputs)
         self.outputs = tuple(_port(v) for v in outputs)
         input_names = tuple(v.name for v in inputs)
         self.feedthrough = {
             unknown.variable.name: (input_names if unknown.dependencies is None else
-                                    tuple(d.name for d in unknown.dependencies if d.causality == "input"))
-            for unknown in description.outputs
+                                    tuple(d.name for d in unknown.dependencies if d.name in input_names))
+            for unknown in description.outputs if unknown.variable.type != "String"
         }
         self.parameters = self._checked_parameters(parameters or {})
         self._in = self._buffers(inputs)
@@ -196,32 +223,61 @@ class FmuSlave(Component):
                     and description.modelExchange is None else "model-exchange-only")
             raise FmuError(f"{self.path}: a {only} FMU; component {self.name!r} needs a "
                            "co-simulation FMU (export it with co-simulation enabled)")
+        if description.coSimulation.needsExecutionTool:
+            tool = description.generationTool or "the tool that exported it"
+            raise FmuError(f"{self.path}: component {self.name!r} needs an execution tool (needsExecutionTool = "
+                           f"true): the FMU only forwards its calls to {tool}, which runs beside it; export it "
+                           "as a standalone co-simulation FMU (with its solver or sources inside)")
         return BINDINGS[version]
 
     def _check_port_types(self, variables) -> None:
         for v in variables:
             if v.type not in KINDS:
                 raise FmuError(f"{self.path}: {v.causality} {v.name!r} of component {self.name!r} is of type "
-                               f"{v.type}; ports must be Real, Integer or Boolean (FMI 3: Float64, Int32, Boolean)")
+                               f"{v.type}; ports can be {SUPPORTED}")
 
-    def _checked_parameters(self, parameters: Mapping[str, float]) -> dict[str, float]:
-        for key in parameters:
+    def _warn_about_string_outputs(self) -> None:
+        names = [v.name for v in self.description.modelVariables if v.causality == "output" and v.type == "String"]
+        if names:
+            warnings.warn(f"{self.path}: component {self.name!r} has String outputs, which are not recorded (signals "
+                          f"are numbers): {', '.join(names)}", FmuWarning, stacklevel=3)
+
+    def _checked_parameters(self, parameters: Mapping[str, float | str]) -> dict[str, float | str]:
+        """The values to set, by name, after refusing unknown, unsettable and ill-typed ones."""
+        checked = {}
+        for key, value in parameters.items():
             variable = self.variables.get(key)
             if variable is None:
                 raise FmuError(f"{self.path}: component {self.name!r} has no variable {key!r}"
                                + did_you_mean(key, self.variables))
-            if variable.causality != "parameter" or variable.variability == "constant":
+            string_input = variable.causality == "input" and variable.type == "String"
+            if not string_input and (variable.causality != "parameter" or variable.variability == "constant"):
                 raise FmuError(f"{self.path}: {key!r} of component {self.name!r} is a "
                                f"{variable.variability} {variable.causality}, not a settable parameter")
-        return dict(parameters)
+            checked[key] = self._checked_value(variable, value)
+        return checked
+
+    def _checked_value(self, variable, value: float | str) -> float | str:
+        where = f"{self.path}: parameter {variable.name!r} of component {self.name!r}"
+        if variable.type == "String":
+            if not isinstance(value, str):
+                raise FmuError(f"{where} is a String; give it as text in quotes, not {value!r}")
+            return value
+        if variable.type not in KINDS:
+            raise FmuError(f"{where} is of type {variable.type}; parameters can be {SUPPORTED}")
+        try:
+            return _port(variable).value_of(value)
+        except (TypeError, ValueError) as error:
+            raise FmuError(f"{where} is {variable.type}: {error}" if items(variable) else
+                           f"{where} is {variable.type}; give a number, not {value!r}") from None
 
     def _buffers(self, variables) -> list[tuple[str, _Buffer]]:
         groups = []
-        for kind, (_, ctype, dtype) in self._binding_type.types.items():
-            picked = [(i, v) for i, v in enumerate(variables) if KINDS[v.type] == kind]
+        for fmi_type, (_, ctype, dtype) in self._binding_type.types.items():
+            picked = [(i, v) for i, v in enumerate(variables) if v.type == fmi_type]
             if picked:
-                groups.append((kind, _Buffer([v for _, v in picked], [i for i, _ in picked], kind,
-                                             len(variables), ctype, dtype)))
+                groups.append((fmi_type, _Buffer([v for _, v in picked], [i for i, _ in picked],
+                                                 len(variables), ctype, dtype)))
         return groups
 
     # -- lifecycle ---------------------------------------------------------------------
@@ -233,12 +289,14 @@ class FmuSlave(Component):
         self._checked("instantiate", binding.instantiate)
         for key, value in self.parameters.items():
             self._set_by_name(key, value)
-        for what, call in binding.initialization(start_time):
+        experiment = self.description.defaultExperiment
+        tolerance = experiment.tolerance if experiment is not None else None
+        for what, call in binding.initialization(start_time, None if tolerance is None else float(tolerance)):
             self._checked(what, call)
         self._checked("exitInitializationMode", self._fmu.exitInitializationMode)
         self._step = binding.stepper()
-        self._setters = [(binding.transfer("Set", kind, buffer), buffer) for kind, buffer in self._in]
-        self._getters = [(binding.transfer("Get", kind, buffer), buffer) for kind, buffer in self._out]
+        self._setters = [(binding.transfer("Set", fmi_type, buffer), buffer) for fmi_type, buffer in self._in]
+        self._getters = [(binding.transfer("Get", fmi_type, buffer), buffer) for fmi_type, buffer in self._out]
 
     def _log(self, status: int, message: bytes | None) -> None:
         text = message.decode("utf-8", "replace") if message else ""
@@ -255,14 +313,11 @@ class FmuSlave(Component):
     def _last_message(self) -> str:
         return self._messages[-1] if self._messages else ""
 
-    def _set_by_name(self, name: str, value: float) -> None:
+    def _set_by_name(self, name: str, value: float | str) -> None:
         variable = self.variables[name]
-        kind = KINDS.get(variable.type)
-        if kind is None:
-            raise FmuError(f"{self.path}: parameter {name!r} of component {self.name!r} is of type {variable.type}; "
-                           "only Real, Integer and Boolean parameters (FMI 3: Float64, Int32, Boolean) can be set")
-        convert = {"Real": float, "Integer": lambda x: int(round(x)), "Boolean": bool}[kind]
-        setter = getattr(self._fmu, f"set{self._binding_type.types[kind][0]}")
+        convert = {"Real": float, "Boolean": bool}.get(KINDS.get(variable.type), lambda x: int(round(x)))
+        convert = str if variable.type == "String" else convert
+        setter = getattr(self._fmu, f"set{self._binding_type.types[variable.type][0]}")
         self._checked(f"setting parameter {name} = {value}",
                       lambda: setter([variable.valueReference], [convert(value)]))
 
