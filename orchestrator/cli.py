@@ -214,7 +214,7 @@ def command_simulate(args: argparse.Namespace) -> int:
     model = Path(args.model)
     out = Path(args.out or f"{model.stem}_out.csv")
     try:
-        result = simulate(model, args.inputs, args.stop, args.step)
+        result = simulate(model, args.inputs, args.stop, args.step, args.start)
     except SimulationError as error:
         raise _partial_written(error, out, quoted_header=True) from None
     result.write_csv(out, quoted_header=True)
@@ -348,10 +348,11 @@ def parser() -> argparse.ArgumentParser:
     simulate.add_argument("model", metavar="FMU|SSP", help="an .fmu, .ssp or .ssd file")
     simulate.add_argument("--inputs", metavar="CSV", help="column time (or time_s, s) first, then one per input "
                           "(for an SSP: per open input connector); Real interpolated linearly, Integer/Boolean held")
+    simulate.add_argument("--start", type=float, help="start time (s); default: the default experiment's, else 0")
     simulate.add_argument("--stop", type=float, help="stop time (s); default: the default experiment's, "
-                          "else the last input time, else 1 s")
-    simulate.add_argument("--step", type=float, help="macro step (s); default: the FMU's default step size "
-                          "(SSP: the smallest of its FMUs'), else 1/500 of the run")
+                          "else the last input time, else 1 s after the start")
+    simulate.add_argument("--step", type=float, help="macro step (s); default: the FMU's fixedInternalStepSize, "
+                          "else its default step size (SSP: the smallest of its FMUs'), else 1/500 of the run")
     simulate.add_argument("--out", metavar="CSV", help="result file (default: <model>_out.csv)")
     simulate.set_defaults(handler=command_simulate)
 
