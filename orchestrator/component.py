@@ -59,6 +59,8 @@ class Component(ABC):
     feedthrough: dict[str, tuple[str, ...]] = {}
     #: seconds between steps of this block; ``None`` steps with every macro step
     sample_time: float | None = None
+    #: String variables, which are no ports (signals are numbers): name -> "input" or "output"
+    string_ports: dict[str, str] = {}
     #: whether its signals are named ``component.port`` in results; ``False`` for a block whose
     #: ports carry names of their own (a monolithic plant's ``engine.speed``, the FMU of a standalone run)
     prefixed: bool = True

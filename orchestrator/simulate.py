@@ -191,7 +191,7 @@ def _fmu_system(path: Path, inputs: str | Path | None) -> tuple[System, ModelExp
     system = System([fmu])
     if inputs is not None:
         ports = {p.name: p for p in fmu.inputs}
-        texts = [v.name for v in fmu.variables.values() if v.causality == "input" and v.type == "String"]
+        texts = [name for name, causality in fmu.string_ports.items() if causality == "input"]
         time, columns, strings = read_inputs(inputs, ports, texts)
         fmu.parameters.update(strings)  # a String input is set once, as a parameter is
         if columns:

@@ -276,6 +276,9 @@ class System:
         other = {"input": "output", "output": "input"}.get(direction)
         if other and signal.port in _ports(component, other):
             return f"{str(signal)!r} is an {other}, where an {direction} is needed"
+        if signal.port in component.string_ports:
+            return (f"{str(signal)!r} is a String {component.string_ports[signal.port]}, which no signal carries "
+                    "(signals are numbers); set a String input once in the component's parameters = { ... }")
         return f"component {signal.component!r} has no {direction} {signal.port!r}" + did_you_mean(
             signal.port, ports, f"its {direction}s"
         )

@@ -113,7 +113,9 @@ def test_a_system_file_takes_enumeration_items_for_inputs_and_parameters(fmus, t
                     '[inputs]\n"ecu.Input.mode" = "Sport"\n"ecu.x" = 0.5\n"ecu.note" = 4\n')
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FmuWarning)
-        with pytest.raises(SystemDescriptionError, match=r"component .ecu. has no input .note."):  # a String input is no port
+        with pytest.raises(SystemDescriptionError, match=r"'ecu.note' is a String input, which no signal carries \(signals are "
+                                                           r"numbers\); set a String input once in the component's "
+                                                           r"parameters"):
             run_experiment(System.from_toml(path, fmu_factory=FmuSlave), Experiment(stop_time=0.3, step_size=0.1))
         path.write_text(path.read_text().replace('"ecu.note" = 4\n', "").replace('label = "abc"',
                                                                                  'label = "abc", note = "z"'))
@@ -159,9 +161,11 @@ def test_an_input_aliased_with_locals_and_an_output_is_set_and_read_through_its_
 ALIAS_DEFECTS = {
     "two inputs": (('name="resistor.n.v" valueReference="0" causality="local"',
                     'name="resistor.n.v" valueReference="0" causality="input"'),
-                   "gives the value reference 0 to both 'u' and 'resistor.n.v', a input and a input"),
+                   "gives the value reference 0 to both 'u' and 'resistor.n.v', two settable variables (input and "
+                   "input) in one alias set"),
     "input and parameter": (('name="R" valueReference="2"', 'name="R" valueReference="0"'),
-                            "gives the value reference 0 to both 'u' and 'R', a input and a parameter"),
+                            "gives the value reference 0 to both 'u' and 'R', two settable variables (input and "
+                            "parameter) in one alias set"),
     "different types": (('<ScalarVariable name="y" valueReference="1" causality="output"><Real/>',
                          '<ScalarVariable name="y" valueReference="1" causality="output"><Integer/></ScalarVariable>'
                          '<ScalarVariable name="yMode" valueReference="1" causality="output"><Enumeration '

@@ -119,7 +119,8 @@ def _variable_problem(variables: list[ET.Element], fmi3: bool) -> str | None:
             return (f"{both}, aliases of different types ({_type(other)} and {_type(variable)}); "
                     f"aliases must have one type: {ALIAS_RULE}")
         if _settable(variable) and _settable(other):
-            return (f"{both}, a {other.get('causality')} and a {variable.get('causality')}; {ALIAS_RULE}")
+            return (f"{both}, two settable variables ({other.get('causality')} and {variable.get('causality')}) in "
+                    f"one alias set; {ALIAS_RULE}")
         if _settable(variable):
             owners[key] = variable  # the one settable member stands for its set
     return None

@@ -67,6 +67,7 @@ class MappedFmu(Component):
                  replaces: FmuSlave | None = None, role_parameters: Mapping[str, float] | None = None):
         self.name = slave.name
         self.sample_time = slave.sample_time
+        self.string_ports = slave.string_ports
         self._slave = slave
         self._replaces = replaces
         self._where = f"component {slave.name!r} ({slave.path.name})"

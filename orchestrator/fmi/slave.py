@@ -196,6 +196,8 @@ class FmuSlave(Component):
         inputs = [v for v in description.modelVariables if v.causality == "input" and v.type != "String"]
         outputs = [v for v in description.modelVariables if v.causality == "output" and v.type != "String"]
         self._check_port_types(inputs + outputs)
+        self.string_ports = {v.name: v.causality for v in description.modelVariables
+                             if v.type == "String" and v.causality in ("input", "output")}
         self._warn_about_string_outputs()
         self.inputs = tuple(_port(v) for v in inputs)
         self.outputs = tuple(_port(v) for v in outputs)
@@ -237,7 +239,7 @@ class FmuSlave(Component):
                                f"{v.type}; ports can be {SUPPORTED}")
 
     def _warn_about_string_outputs(self) -> None:
-        names = [v.name for v in self.description.modelVariables if v.causality == "output" and v.type == "String"]
+        names = [name for name, causality in self.string_ports.items() if causality == "output"]
         if names:
             warnings.warn(f"{self.path}: component {self.name!r} has String outputs, which are not recorded (signals "
                           f"are numbers): {', '.join(names)}", FmuWarning, stacklevel=3)
