@@ -200,6 +200,25 @@ def command_optimal(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_sweep(args: argparse.Namespace) -> int:
+    from orchestrator.sweep.file import load_sweep
+    from orchestrator.sweep.run import run_sweep
+
+    if args.scheduler and args.workers:
+        raise ValueError("--workers sizes the local cluster; with --scheduler the cluster has its own workers")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be at least 1, not {args.workers}")
+    summary = run_sweep(load_sweep(args.file), args.out, args.workers, args.scheduler, args.retry_failed)
+    print(f"{summary.ok} ok and {summary.failed} failed of {summary.total} runs ({summary.skipped} finished "
+          f"before); table {summary.table}")
+    if args.plot:
+        from orchestrator.sweep.plots import plot_sweep
+
+        figures = plot_sweep(summary.table, Path(args.out) / "figures")
+        print(f"{len(figures)} figure(s) in {Path(args.out) / 'figures'}/")
+    return summary.exit_status
+
+
 def _partial_written(error: SimulationError, path: Path, quoted_header: bool = False) -> SimulationError:
     """``error``, saying where the result recorded until it (``complete = false`` in its metadata) was written."""
     written = error.partial_result.write_csv(path, quoted_header=quoted_header)
@@ -342,6 +361,20 @@ def parser() -> argparse.ArgumentParser:
                          "(default %(default)s; optimal.json has both)")
     optimal.add_argument("--out", required=True, help="folder for optimal.json, gears.csv and gears.png")
     optimal.set_defaults(handler=command_optimal)
+
+    sweep = commands.add_parser("sweep", help="many runs on Dask: vehicle variants x cycles x schedules x FMUs, "
+                                "resumable (exit 0 all ok, 1 some failed, 2 bad input)",
+                                description="Run the sweep file's runs (docs/sweeps.md) into DIR/runs.parquet, one "
+                                "row per run; runs finished before are skipped.")
+    sweep.add_argument("file", metavar="FILE.toml", help="the sweep file")
+    sweep.add_argument("--out", required=True, metavar="DIR", help="folder of runs.parquet (and runs/, figures/)")
+    sweep.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask cluster's scheduler, e.g. "
+                       "tcp://host:8786 (default: a local cluster)")
+    sweep.add_argument("--retry-failed", action="store_true", help="run the failed runs of the table again")
+    sweep.add_argument("--plot", action="store_true", help="each metric against each swept key per schedule and "
+                       "cycle, and the Pareto front of fuel economy against 0-97 km/h (wot), into DIR/figures/")
+    sweep.set_defaults(handler=command_sweep)
 
     simulate = commands.add_parser("simulate", help="simulate one co-simulation FMU (FMI 2 or 3) or an SSP system "
                                    "of them, inputs from a CSV, all outputs to a CSV (FMI cross-check format)")

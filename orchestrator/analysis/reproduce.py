@@ -9,7 +9,6 @@ designs for a car with a light flywheel (J_e = 0.2 kg m2 instead of 2.7).
 
 from __future__ import annotations
 
-import copy
 import json
 import shutil
 from pathlib import Path
@@ -53,9 +52,7 @@ def designs(vehicle: VehicleSpec, downshift: str = DesignOptions.downshift) -> d
 
 def with_engine_inertia(vehicle: VehicleSpec, inertia: float) -> VehicleSpec:
     """``vehicle`` with another engine flywheel inertia J_e (kg m2)."""
-    data = copy.deepcopy(vehicle.data)
-    data["engine"]["inertia_kg_m2"] = inertia
-    return VehicleSpec(f"{vehicle.name}, J_e = {inertia:g} kg m2", vehicle.path, data)
+    return vehicle.with_values({"engine.inertia_kg_m2": inertia}, name=f"{vehicle.name}, J_e = {inertia:g} kg m2")
 
 
 def row(run: RunOutput, time_0_97_s: float, time_0_100_s: float) -> dict:

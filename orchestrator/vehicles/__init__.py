@@ -7,12 +7,15 @@ padded to the FMUs' fixed sizes, see docs/model.md "Table sizes").
 
 from __future__ import annotations
 
+import copy
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from orchestrator.names import did_you_mean
 from orchestrator.tables import pad_table
 from orchestrator.units import RAD_S_PER_RPM
 
@@ -47,6 +50,34 @@ class VehicleSpec:
             node = node[part]
         return node
 
+    def keys(self) -> list[str]:
+        """The dotted name of every value (not of the tables that hold them)."""
+        def leaves(node: dict, prefix: str) -> list[str]:
+            return [name for key, value in node.items()
+                    for name in (leaves(value, f"{prefix}{key}.") if isinstance(value, dict) else [f"{prefix}{key}"])]
+        return leaves(self.data, "")
+
+    def with_values(self, values: Mapping[str, object], name: str | None = None) -> VehicleSpec:
+        """This vehicle with the values at the dotted keys replaced, each of the kind it replaces, checked.
+
+        ``name`` (default: this one's) names the variant.
+        """
+        data = copy.deepcopy(self.data)
+        for key, value in values.items():
+            *tables, last = key.split(".")
+            node = data
+            for part in tables:
+                node = node.get(part) if isinstance(node, dict) else None
+            if not isinstance(node, dict) or last not in node or isinstance(node[last], dict):
+                raise VehicleSpecError(f"vehicle {self.name!r} has no value '{key}'{did_you_mean(key, self.keys())}")
+            if _kind(value) != _kind(node[last]):
+                raise VehicleSpecError(f"'{key}' of vehicle {self.name!r} is a {_kind(node[last])}, "
+                                       f"not a {_kind(value)} ({value!r})")
+            node[last] = float(value) if isinstance(node[last], float) else value
+        variant = VehicleSpec(self.name if name is None else name, self.path, data)
+        plant_parameters(variant)
+        return variant
+
     @property
     def gear_ratios(self) -> np.ndarray:
         return np.asarray(self.get("gearbox.ratios"), dtype=float)
@@ -54,6 +85,15 @@ class VehicleSpec:
     @property
     def fuel_density_kg_per_l(self) -> float:
         return float(self.get("fuel.density_kg_per_l"))
+
+
+def _kind(value: object) -> str:
+    """What a vehicle value is, for type checks: an int may stand for a float."""
+    if isinstance(value, bool):
+        return "boolean"
+    if isinstance(value, (int, float)):
+        return "number"
+    return {str: "string", list: "list"}.get(type(value), type(value).__name__)
 
 
 def list_vehicles() -> list[str]:

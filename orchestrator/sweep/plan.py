@@ -1,0 +1,108 @@
+"""The plan of a sweep: each run resolved, before anything runs, into the task a worker gets and its key.
+
+Everything a run needs travels with its task as values (the vehicle variant, the cycle, the
+schedule designed for the variant); FMUs travel once per sweep by content, named by SHA-256. So a
+worker needs no file of the study, and a bad input stops the sweep before the first run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from orchestrator.config import RunConfig
+from orchestrator.cycles import DriveCycle
+from orchestrator.run import fmu_paths
+from orchestrator.schedules import ScheduleError, ShiftSchedule
+from orchestrator.schedules.design import schedule_for
+from orchestrator.sweep.file import FMU_PREFIX, Run, Sweep, SweepFileError
+from orchestrator.sweep.keys import run_key
+from orchestrator.vehicles import VehicleSpec, VehicleSpecError
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run as a worker gets it; ``fmus`` maps each plant role to its FMU's SHA-256."""
+
+    key: str
+    vehicle: VehicleSpec
+    cycle: DriveCycle
+    schedule: ShiftSchedule
+    fmus: Mapping[str, str]
+    step_s: float
+    algorithm: str
+    wot: bool
+    keep_result: bool
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """A run of the sweep file and its task."""
+
+    run: Run
+    task: Task
+
+    def identity(self) -> dict[str, object]:
+        """The table columns that say which run this is: cycle, schedule, swept values, FMU checksums, key."""
+        return {"cycle": self.run.cycle, "schedule": self.run.schedule, **self.run.values,
+                **{f"{FMU_PREFIX}{role}.sha256": sha for role, sha in self.task.fmus.items()}, "key": self.task.key}
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The runs in the sweep file's order, and the bytes of every FMU they use by SHA-256."""
+
+    runs: list[PlannedRun]
+    fmus: dict[str, bytes]
+
+
+def plan_sweep(sweep: Sweep) -> Plan:
+    """Resolve every run of ``sweep``; ``SweepFileError`` names the file and what cannot be used."""
+    variants: dict[str, VehicleSpec] = {}
+    schedules: dict[tuple[str, str], ShiftSchedule] = {}
+    fmus: dict[str, bytes] = {}
+    checksums: dict[Path, str] = {}
+    runs, seen = [], {}
+    for run in sweep.runs():
+        vehicle_values = {k: v for k, v in run.values.items() if not k.startswith(FMU_PREFIX)}
+        variant_id = json.dumps(vehicle_values, sort_keys=True)
+        if variant_id not in variants:
+            try:
+                variants[variant_id] = sweep.vehicle.with_values(vehicle_values)
+            except VehicleSpecError as error:
+                raise SweepFileError(f"{sweep.path}: the run {_shown(run.values)}: {error}") from None
+        vehicle = variants[variant_id]
+        if (variant_id, run.schedule) not in schedules:
+            try:
+                schedules[variant_id, run.schedule] = schedule_for(vehicle, sweep.file(run.schedule))
+            except (ScheduleError, FileNotFoundError, ValueError) as error:
+                raise SweepFileError(f"{sweep.path}: schedule '{run.schedule}' for the run "
+                                     f"{_shown(run.values)}: {error}") from None
+        replaced = {k.removeprefix(FMU_PREFIX): sweep.file(v) for k, v in run.values.items() if k.startswith(FMU_PREFIX)}
+        roles = {}
+        for role, path in fmu_paths(RunConfig(fmus=replaced)).items():
+            if path not in checksums:
+                data = path.read_bytes()
+                checksums[path] = hashlib.sha256(data).hexdigest()
+                fmus[checksums[path]] = data
+            roles[role] = checksums[path]
+        cycle, schedule = sweep.cycles[run.cycle], schedules[variant_id, run.schedule]
+        key = run_key(vehicle, cycle, schedule, roles, sweep.step_s, RunConfig.algorithm, sweep.wot)
+        if key in seen:
+            raise SweepFileError(f"{sweep.path}: the runs {_described(seen[key])} and {_described(run)} are the same "
+                                 "run (same vehicle values, cycle, schedule and FMUs); list each value once")
+        seen[key] = run
+        runs.append(PlannedRun(run, Task(key, vehicle, cycle, schedule, roles, sweep.step_s, RunConfig.algorithm,
+                                         sweep.wot, sweep.save == "results")))
+    return Plan(runs, fmus)
+
+
+def _described(run: Run) -> str:
+    return f"({run.cycle}, {run.schedule}, {_shown(run.values)})"
+
+
+def _shown(values: Mapping[str, object]) -> str:
+    return ", ".join(f"{key} = {value!r}" for key, value in values.items()) or "(no swept keys)"

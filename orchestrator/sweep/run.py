@@ -1,0 +1,217 @@
+"""The Dask driver of a sweep: the planned runs as tasks on worker processes, a row written as each finishes.
+
+Local by default: a ``LocalCluster`` on the loopback with one single-threaded worker process per
+core, whose scheduler never retries a task that killed its worker (``allowed-failures`` 0) and
+gives a worker one task at a time (``worker-saturation`` 1). With ``scheduler`` the runs go to an
+existing cluster. No more runs are in flight than there are worker threads, so a run's time
+counts from its submission and a killed sweep loses only those. A run whose worker died (an FMU
+crashing in native code) or that outlived ``timeout_s`` (its worker is restarted) is a failed row.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import sys
+import time as clock
+import urllib.request
+from collections.abc import Iterator
+from concurrent.futures import CancelledError
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TextIO
+
+import dask
+from distributed import Client, Future, KilledWorker, LocalCluster, wait
+
+from orchestrator.atomic import write_text
+from orchestrator.sweep.file import Sweep
+from orchestrator.sweep.plan import PlannedRun, plan_sweep
+from orchestrator.sweep.table import RunsTable, table_row
+from orchestrator.sweep.task import Outcome, execute, one_line
+
+LOCAL_CONFIG = {"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}
+#: the workers' and the scheduler's own log: a dying worker is a failed row here, not a log message
+QUIET = {"DASK_LOGGING__DISTRIBUTED": "critical"}
+CRASHED = ("the worker process died during the run: a crash in native code (an FMU's segmentation fault, "
+           "abort or exit); the FMUs of the run: {fmus}")
+CONNECT_TIMEOUT_S = 10.0
+HUNG = "no result after timeout_s = {timeout:g} s (a hanging FMU?); its worker was restarted"
+
+
+@dataclass
+class SweepSummary:
+    """How a sweep went: runs in the file, skipped as finished before, ok and failed now, the table."""
+
+    total: int
+    skipped: int
+    ok: int
+    failed: int
+    table: Path
+
+    @property
+    def exit_status(self) -> int:
+        """0 when every run of the table is ok, 1 when some failed."""
+        return 1 if self.failed else 0
+
+
+def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None, scheduler: str | None = None,
+              retry_failed: bool = False, log: TextIO = sys.stderr) -> SweepSummary:
+    """Run the runs of ``sweep`` not yet in ``out/runs.parquet`` (and, with ``retry_failed``, the failed ones)."""
+    plan = plan_sweep(sweep)
+    table = RunsTable(Path(out))
+    finished = {p.task.key: table.status(p.task.key) for p in plan.runs}
+    todo = [p for p in plan.runs if finished[p.task.key] is None
+            or (retry_failed and finished[p.task.key] == "failed")]
+    failed_before = sum(finished[p.task.key] == "failed" for p in plan.runs if p not in todo)
+    print(f"sweep {sweep.path}: {len(plan.runs)} runs, {len(plan.runs) - len(todo)} finished before and skipped"
+          + (f" ({failed_before} of them failed; --retry-failed reruns those)" if failed_before else ""), file=log)
+    progress = _Progress(len(todo), log)
+    if todo:
+        with connect(workers, scheduler) as client:
+            if dashboard := _dashboard(client):
+                print(f"Dask dashboard: {dashboard}", file=log)
+            for planned, outcome in _results(client, todo, plan.fmus, sweep.timeout_s):
+                table.add(table_row(planned, outcome))
+                _save(sweep.save, Path(out) / "runs" / planned.task.key[:16], outcome)
+                progress.finished(planned, outcome)
+    statuses = [table.status(p.task.key) for p in plan.runs]
+    return SweepSummary(len(plan.runs), len(plan.runs) - len(todo), statuses.count("ok"), statuses.count("failed"),
+                        table.path)
+
+
+@contextmanager
+def connect(workers: int | None, scheduler: str | None) -> Iterator[Client]:
+    """A client of the cluster at ``scheduler``, or of a local cluster of ``workers`` processes (default: cores)."""
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+        except (OSError, ValueError) as error:
+            raise ValueError(f"no Dask scheduler answers at {scheduler} ({error}); start one (docs/sweeps.md) "
+                             "or run on a local cluster") from None
+        with client:
+            yield client
+        return
+    with dask.config.set(LOCAL_CONFIG), _quiet():
+        with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                          host="127.0.0.1", dashboard_address=":0") as cluster, \
+                Client(cluster) as client:
+            yield client
+
+
+@contextmanager
+def _quiet() -> Iterator[None]:
+    """Dask's log silenced in this process and in the worker processes it starts (they read the environment)."""
+    logger = logging.getLogger("distributed")
+    level, saved = logger.level, {name: os.environ.get(name) for name in QUIET}
+    logger.setLevel(logging.CRITICAL)
+    os.environ.update(QUIET)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name)
+            else:
+                os.environ[name] = value
+
+
+def _dashboard(client: Client) -> str | None:
+    """The Dask dashboard's address if the scheduler serves one (it needs bokeh there)."""
+    try:
+        with urllib.request.urlopen(client.dashboard_link, timeout=2) as response:
+            return client.dashboard_link if response.status == 200 else None
+    except (OSError, ValueError):
+        return None
+
+
+def _results(client: Client, todo: list[PlannedRun], fmus: dict[str, bytes],
+             timeout_s: float) -> Iterator[tuple[PlannedRun, Outcome]]:
+    """Each run's outcome as it finishes, never more runs in flight than worker threads.
+
+    A task carries its FMUs' bytes (no scattered data that a dying worker could take with it).
+    """
+    waiting = list(reversed(todo))
+    running: dict[Future, tuple[PlannedRun, float]] = {}
+    while waiting or running:
+        while waiting and len(running) < max(1, sum(client.nthreads().values())):
+            planned = waiting.pop()
+            needed = {sha: fmus[sha] for sha in planned.task.fmus.values()}
+            future = client.submit(execute, planned.task, needed, pure=False,
+                                   key=f"run-{planned.task.key[:16]}-{clock.time_ns()}")
+            running[future] = planned, clock.monotonic()
+        first_deadline = min(started for _, started in running.values()) + timeout_s
+        try:
+            wait(list(running), timeout=max(0.05, first_deadline - clock.monotonic()), return_when="FIRST_COMPLETED")
+        except (TimeoutError, CancelledError):  # a deadline passed, or a run was cancelled: both seen below
+            pass
+        for future, (planned, started) in list(running.items()):
+            elapsed = clock.monotonic() - started
+            if future.done():
+                del running[future]
+                yield planned, _outcome(future, planned, elapsed)
+            elif elapsed > timeout_s:
+                del running[future]
+                _stop_hung(client, future)
+                yield planned, Outcome("failed", HUNG.format(timeout=timeout_s), {}, elapsed)
+
+
+def _outcome(future: Future, planned: PlannedRun, elapsed: float) -> Outcome:
+    """The task's outcome, or a failed one saying why the task itself failed."""
+    if future.status == "finished":
+        return future.result()
+    if future.status != "error":
+        return Outcome("failed", f"the task was {future.status} by the cluster", {}, elapsed)
+    error = future.exception()
+    if isinstance(error, KilledWorker):
+        fmus = ", ".join(f"{role} {sha[:12]}" for role, sha in planned.task.fmus.items())
+        return Outcome("failed", CRASHED.format(fmus=fmus), {}, elapsed)
+    return Outcome("failed", one_line(error), {}, elapsed)
+
+
+def _stop_hung(client: Client, future: Future) -> None:
+    """Cancel a hung run and restart the worker stuck in it (a thread in native code cannot be stopped)."""
+    stuck = [worker for worker, keys in client.processing().items() if future.key in keys]
+    future.cancel()
+    if stuck:
+        client.restart_workers(stuck, raise_for_error=False)
+
+
+def _save(mode: str | None, folder: Path, outcome: Outcome) -> None:
+    """Per-run files: ``metrics.json`` (``save = "metrics"``) or the whole result too (``"results"``)."""
+    if mode == "results" and outcome.output is not None:
+        outcome.output.save(folder, plots=False)
+    elif mode is not None and outcome.status == "ok":
+        write_text(folder / "metrics.json",
+                   json.dumps({**outcome.figures, "wall_time_s": outcome.wall_time_s}, indent=2) + "\n")
+
+
+class _Progress:
+    """One line per finished run on stderr: done, failed and total, and the time left at the pace so far."""
+
+    def __init__(self, total: int, log: TextIO):
+        self.total, self.log = total, log
+        self.ok = self.failed = 0
+        self.started = clock.monotonic()
+
+    def finished(self, planned: PlannedRun, outcome: Outcome) -> None:
+        if outcome.status == "ok":
+            self.ok += 1
+        else:
+            self.failed += 1
+        done = self.ok + self.failed
+        left = (clock.monotonic() - self.started) / done * (self.total - done)
+        what = ", ".join([planned.run.cycle, planned.run.schedule,
+                          *(f"{k} = {v}" for k, v in planned.run.values.items())])
+        status = "ok" if outcome.status == "ok" else f"FAILED: {outcome.error}"
+        print(f"[{done}/{self.total}] {self.ok} ok, {self.failed} failed, ETA {_duration(left)}  {what}: {status}",
+              file=self.log, flush=True)
+
+
+def _duration(seconds: float) -> str:
+    minutes, seconds = divmod(math.ceil(seconds), 60)
+    return f"{minutes} min {seconds:02d} s" if minutes else f"{seconds} s"

@@ -1,0 +1,64 @@
+"""The results table of a sweep, ``DIR/runs.parquet``: one row per run, rewritten atomically as runs finish.
+
+Columns: ``cycle``, ``schedule``, one per swept key (its dotted name), ``status`` ("ok" or
+"failed"), ``error`` (one line), the metrics (the keys of ``metrics.json``), ``time_0_97_s``
+when the WOT test runs, ``wall_time_s`` (the run's task on its worker), ``fmu.<role>.sha256``
+and the run's ``key``. A killed sweep leaves the table as it was after the last finished run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import pandas as pd
+
+from orchestrator.atomic import atomic_write
+from orchestrator.metrics import Metrics
+from orchestrator.sweep.plan import PlannedRun
+from orchestrator.sweep.task import Outcome
+
+METRIC_COLUMNS = tuple(field.name for field in dataclasses.fields(Metrics))
+WOT_COLUMN = "time_0_97_s"
+TABLE_NAME = "runs.parquet"
+_FIXED_COLUMNS = {"cycle", "schedule", "status", "error", *METRIC_COLUMNS, WOT_COLUMN, "wall_time_s", "key"}
+
+
+def swept_keys(frame: pd.DataFrame) -> list[str]:
+    """The columns of a table that hold swept keys, in their order."""
+    return [c for c in frame.columns if c not in _FIXED_COLUMNS and not c.endswith(".sha256")]
+
+
+def table_row(planned: PlannedRun, outcome: Outcome) -> dict[str, object]:
+    """The row of a finished run; metrics are NaN when it failed."""
+    identity = planned.identity()
+    checksums = {k: v for k, v in identity.items() if k.endswith(".sha256") or k == "key"}
+    figures = METRIC_COLUMNS + ((WOT_COLUMN,) if planned.task.wot else ())
+    return {**{k: v for k, v in identity.items() if k not in checksums},
+            "status": outcome.status, "error": outcome.error,
+            **{name: outcome.figures.get(name, math.nan) for name in figures},
+            "wall_time_s": outcome.wall_time_s, **checksums}
+
+
+class RunsTable:
+    """The rows of ``DIR/runs.parquet`` by run key, read when it exists."""
+
+    def __init__(self, folder: Path):
+        self.path = Path(folder) / TABLE_NAME
+        rows = pd.read_parquet(self.path).to_dict("records") if self.path.exists() else []
+        self.rows: dict[str, dict] = {row["key"]: row for row in rows}
+
+    def status(self, key: str) -> str | None:
+        """"ok", "failed", or ``None`` for a run not in the table."""
+        row = self.rows.get(key)
+        return None if row is None else row["status"]
+
+    def add(self, row: dict[str, object]) -> None:
+        """Put ``row`` in (replacing the run's earlier one) and rewrite the file."""
+        self.rows[row["key"]] = row
+        with atomic_write(self.path) as tmp:
+            self.frame().to_parquet(tmp, index=False)
+
+    def frame(self) -> pd.DataFrame:
+        return pd.DataFrame(list(self.rows.values()))

@@ -1,0 +1,66 @@
+"""One run of a sweep, as a worker process executes it: the drive (and the WOT test) to an outcome.
+
+A failure of the run (an FMU error, a non-finite signal, a bad variant) is part of the outcome,
+never an exception, so that the sweep records it and goes on. The FMUs arrive as bytes named by
+their SHA-256 and are kept in a cache folder on the worker's machine, one file per checksum.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tempfile
+import time as clock
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from orchestrator.analysis.wot import wot_test
+from orchestrator.atomic import atomic_write
+from orchestrator.config import RunConfig
+from orchestrator.run import RunOutput, drive
+from orchestrator.sweep.plan import Task
+
+FMU_CACHE = Path(tempfile.gettempdir()) / "driveline-fmus"
+
+
+@dataclass
+class Outcome:
+    """``status`` "ok" or "failed" with the one-line ``error``; the metrics (and ``time_0_97_s``);
+    the wall time (s) of the whole task; the drive's output when the task keeps it."""
+
+    status: str
+    error: str
+    figures: dict[str, float]
+    wall_time_s: float
+    output: RunOutput | None = None
+
+
+def execute(task: Task, fmus: Mapping[str, bytes]) -> Outcome:
+    """Drive the task's cycle (then floor the pedal for the WOT test if asked) with FMUs from ``fmus``."""
+    started = clock.perf_counter()
+    try:
+        config = RunConfig(vehicle=task.vehicle.name, cycle=task.cycle.name, schedule=task.schedule.name,
+                           step_size=task.step_s, algorithm=task.algorithm,
+                           fmus={role: str(cached_fmu(sha, fmus[sha])) for role, sha in task.fmus.items()})
+        output = drive(task.vehicle, task.cycle, task.schedule, config)
+        figures = output.metrics.to_dict()
+        if task.wot:
+            wot = wot_test(task.vehicle, task.schedule, dataclasses.replace(config, cycle="WOT"))
+            figures["time_0_97_s"] = wot.time_0_97_s
+    except Exception as error:  # the run failed; the sweep goes on (crashes and hangs: see sweep.run)
+        return Outcome("failed", one_line(error), {}, clock.perf_counter() - started)
+    return Outcome("ok", "", figures, clock.perf_counter() - started, output if task.keep_result else None)
+
+
+def cached_fmu(sha256: str, data: bytes) -> Path:
+    """The FMU with this checksum as a file on this machine, written once."""
+    path = FMU_CACHE / f"{sha256}.fmu"
+    if not path.is_file():
+        with atomic_write(path) as tmp:
+            tmp.write_bytes(data)
+    return path
+
+
+def one_line(error: BaseException) -> str:
+    """``Type: message`` on one line."""
+    return f"{type(error).__name__}: {' '.join(str(error).split())}"
