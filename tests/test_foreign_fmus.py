@@ -156,6 +156,9 @@ def test_an_input_aliased_with_locals_and_an_output_is_set_and_read_through_its_
         assert list(alias.get_outputs()) == [3.0, 12.0]
     finally:
         alias.terminate()
+    with pytest.raises(FmuError, match=r"'resistor.R' of component 'a' is a fixed calculatedParameter, not a "
+                                       r"settable parameter; it is an alias of the parameter 'R': set that"):
+        FmuSlave("a", fmus["alias2"], {"resistor.R": 4.0})
 
 
 ALIAS_DEFECTS = {
@@ -191,6 +194,7 @@ def test_the_default_experiment_start_time_and_fixed_step_are_the_defaults(fmus)
     np.testing.assert_allclose(signals["t"], signals["time"], atol=1e-9)
     np.testing.assert_allclose(signals["elapsed"], 0.1 * np.arange(11), atol=1e-9)
     np.testing.assert_array_equal(signals["steps"], np.arange(11))
+    assert set(signals["tolerance"]) == {1e-5}  # the DefaultExperiment tolerance reached setupExperiment
     again = simulate(fmus["counter2"], start_time=5.0, stop_time=5.5).signals
     np.testing.assert_allclose(again["t"], 5 + 0.1 * np.arange(6), atol=1e-9)
     np.testing.assert_allclose(again["elapsed"], 0.1 * np.arange(6), atol=1e-9)
@@ -211,6 +215,7 @@ def test_fixed_internal_step_is_the_default_step_and_a_step_off_it_is_refused(fm
     np.testing.assert_array_equal(result.signals["steps"], np.arange(11))
     np.testing.assert_allclose(result.signals["elapsed"], 0.1 * np.arange(11), atol=1e-9)
     assert result.metadata["config"]["step_size"] == 0.1
+    assert set(result.signals["tolerance"]) == {0.0}  # no DefaultExperiment tolerance: none defined
     assert main(["simulate", str(fmus["counter3"]), "--step", "0.15", "--out", str(tmp_path / "x.csv")]) == 2
     assert ("the step 0.15 s is no whole multiple of the fixedInternalStepSize 0.1 s of component 'counter3'; give a "
             "step of 0.1 s or a multiple of it") in capsys.readouterr().err

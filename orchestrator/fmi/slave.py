@@ -254,10 +254,20 @@ class FmuSlave(Component):
                                + did_you_mean(key, self.variables))
             string_input = variable.causality == "input" and variable.type == "String"
             if not string_input and (variable.causality != "parameter" or variable.variability == "constant"):
+                alias = self._settable_alias(variable)
                 raise FmuError(f"{self.path}: {key!r} of component {self.name!r} is a "
-                               f"{variable.variability} {variable.causality}, not a settable parameter")
+                               f"{variable.variability} {variable.causality}, not a settable parameter"
+                               + (f"; it is an alias of the {alias.causality} {alias.name!r}: set that"
+                                  if alias else ""))
             checked[key] = self._checked_value(variable, value)
         return checked
+
+    def _settable_alias(self, variable):
+        """The input or parameter of ``variable``'s FMI 2.0 alias set (one base type, one value reference)."""
+        def base(v) -> str:
+            return "Integer" if v.type == "Enumeration" else v.type
+        return next((v for v in self.description.modelVariables if v.valueReference == variable.valueReference
+                     and base(v) == base(variable) and v.causality in ("input", "parameter")), None)
 
     def _checked_value(self, variable, value: float | str) -> float | str:
         where = f"{self.path}: parameter {variable.name!r} of component {self.name!r}"
@@ -317,8 +327,8 @@ class FmuSlave(Component):
 
     def _set_by_name(self, name: str, value: float | str) -> None:
         variable = self.variables[name]
-        convert = {"Real": float, "Boolean": bool}.get(KINDS.get(variable.type), lambda x: int(round(x)))
-        convert = str if variable.type == "String" else convert
+        kind = KINDS.get(variable.type, variable.type)  # String has no port kind
+        convert = {"Real": float, "Boolean": bool, "String": str}.get(kind, lambda x: int(round(x)))
         setter = getattr(self._fmu, f"set{self._binding_type.types[variable.type][0]}")
         self._checked(f"setting parameter {name} = {value}",
                       lambda: setter([variable.valueReference], [convert(value)]))

@@ -8,10 +8,12 @@
     <Int32 name="steps" valueReference="0" causality="output" variability="discrete"/>
     <Float64 name="t" valueReference="1" causality="output" unit="s"/>
     <Float64 name="elapsed" valueReference="2" causality="output" unit="s"/>
+    <Float64 name="tolerance" valueReference="3" causality="output"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="0"/>
     <Output valueReference="1"/>
     <Output valueReference="2"/>
+    <Output valueReference="3"/>
   </ModelStructure>
 </fmiModelDescription>

@@ -32,6 +32,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real
                                fmi2Boolean stopDefined, fmi2Real stop) {
     Fmu2 *f = c;
     f->m.time = f->m.start = start;
+    f->m.tolerance = tolDefined ? tol : 0;
     return fmi2OK;
 }
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return fmi2OK; }

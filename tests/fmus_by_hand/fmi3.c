@@ -33,6 +33,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean tolDefined, f
                                        fmi3Float64 start, fmi3Boolean stopDefined, fmi3Float64 stop) {
     Fmu3 *f = c;
     f->m.time = f->m.start = start;
+    f->m.tolerance = tolDefined ? tol : 0;
     return fmi3OK;
 }
 fmi3Status fmi3ExitInitializationMode(fmi3Instance c) { return fmi3OK; }

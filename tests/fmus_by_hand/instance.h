@@ -10,7 +10,7 @@
 typedef struct {
     double v[N_VALUES];
     char *s[N_STRINGS];
-    double time, start;
+    double time, start, tolerance;  /* tolerance: 0 when the importer defines none */
     const char *error;  /* the model's message for the last failed step */
 } Instance;
 
