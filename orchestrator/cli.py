@@ -11,8 +11,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from orchestrator.config import (
-    ALGORITHMS, CONVERTER_MODES, DESIGN_METHODS, DOWNSHIFT_RULES, WOT_MAX_DURATION_S, DesignOptions, OptimalOptions,
-    RunConfig,
+    ALGORITHMS, CONVERTER_MODES, DESIGN_METHODS, DOWNSHIFT_RULES, TUNED_CYCLES, TUNED_EVALUATIONS, TUNED_METHOD,
+    WOT_MAX_DURATION_S, DesignOptions, OptimalOptions, RunConfig,
 )
 from orchestrator.cycles.cycle import CYCLE_NAMES
 from orchestrator.export import FMU_DIR
@@ -130,6 +130,8 @@ def command_chart(args: argparse.Namespace) -> int:
 
 
 def command_design(args: argparse.Namespace) -> int:
+    if args.method == TUNED_METHOD:
+        return _design_tuned(args)
     from orchestrator.schedules import write_schedule
     from orchestrator.schedules.design import design_schedule, upshift_table
     from orchestrator.schedules.plots import plot_schedule
@@ -142,6 +144,28 @@ def command_design(args: argparse.Namespace) -> int:
     write_schedule(design.schedule, out)
     plot = plot_schedule(design.schedule, out.with_suffix(".png"))
     print(f"{args.method} schedule for {args.vehicle}: {upshift_table(design)}")
+    print(f"wrote {out} and {plot}")
+    return 0
+
+
+
+
+def _design_tuned(args: argparse.Namespace) -> int:
+    from orchestrator.optimal.tuned import tune
+    from orchestrator.schedules import write_schedule
+    from orchestrator.schedules.plots import plot_schedule
+    from orchestrator.vehicles import load_vehicle
+
+    cycles = [name.strip() for name in args.cycles.split(",") if name.strip()]
+    tuning = tune(load_vehicle(args.vehicle), cycles, args.wot_limit_s, args.max_evaluations)
+    out = Path(args.out)
+    write_schedule(tuning.schedule, out)
+    plot = plot_schedule(tuning.schedule, out.with_suffix(".png"))
+    litres, penalty = min(((e[1], e[2]) for e in tuning.evaluations if e[1] == e[1]), key=sum)
+    labels = [f"m{i + 1}" for i in range(len(tuning.parameters) - 2)] + ["A", "w"]
+    print(f"schedule tuned toward the fuel bound on {', '.join(cycles)} in {len(tuning.evaluations)} closed-loop "
+          f"evaluations: {litres:.3f} l/100 km, constraint penalty {penalty:g} (0-97 km/h limit "
+          f"{tuning.wot_limit_s:.2f} s); " + ", ".join(f"{k} = {v:.3f}" for k, v in zip(labels, tuning.parameters)))
     print(f"wrote {out} and {plot}")
     return 0
 
@@ -180,23 +204,42 @@ def command_reproduce(args: argparse.Namespace) -> int:
 
 def command_optimal(args: argparse.Namespace) -> int:
     from orchestrator.cycles import load_cycle
-    from orchestrator.optimal.bound import optimal_study, write_study
+    from orchestrator.optimal.bound import SCHEDULES, optimal_study, write_study
+    from orchestrator.optimal.report import write_optimal_page
+    from orchestrator.schedules import load_schedule
+    from orchestrator.schedules.design import schedule_for
     from orchestrator.vehicles import load_vehicle
 
     options = OptimalOptions(args.shift_penalty_g, args.min_dwell_s, args.converter)
-    summary, gears, bound = optimal_study(load_vehicle(args.vehicle), load_cycle(args.cycle), options)
-    written = write_study(summary, gears, bound, args.out)
-    lacking = summary["lacking_torque"]
-    print(f"fuel-optimal gears on {args.cycle}, {args.vehicle} car, converter {args.converter}")
-    print(f"  bound (DP model)  {summary['fuel_g']:7.2f} g  {summary['fuel_economy_km_per_l']:6.3f} km/l  "
-          f"{summary['shifts']} shifts; lacking torque {lacking['shortfall_N_m_s']:.1f} N m s "
-          f"in {lacking['intervals']} intervals")
-    print(f"  driven (FMUs)     {summary['forward_fuel_g']:7.2f} g  {summary['forward_fuel_economy_km_per_l']:6.3f} km/l  "
-          f"{summary['forward_shifts']} shifts, {summary['forward_hunting_events']} hunting")
-    for name, row in summary["schedules"].items():
-        print(f"  {name:8s} model {row['model_fuel_g']:7.2f} g (gap {row['gap_pct']:+5.2f} %), driven "
-              f"{row['forward_fuel_economy_km_per_l']:6.3f} km/l (gap {row['forward_gap_pct']:+5.2f} %)")
-    print("wrote " + ", ".join(str(path) for path in written))
+    vehicle = load_vehicle(args.vehicle)
+    cycles = [name.strip() for name in args.cycle.split(",") if name.strip()]
+    schedules = {name: schedule_for(vehicle, name) for name in SCHEDULES}
+    if args.optimised:
+        schedules["optimised"] = load_schedule(args.optimised)
+    summaries = {}
+    for name in cycles:
+        cycle = load_cycle(name)
+        summary, gears, bound = optimal_study(vehicle, cycle, options, schedules)
+        written = write_study(summary, gears, bound, Path(args.out) / cycle.name if len(cycles) > 1 else args.out)
+        summaries[name] = summary
+        lacking = summary["lacking_torque"]
+        print(f"fuel-optimal gears on {name}, {args.vehicle} car, converter {args.converter}")
+        print(f"  bound (DP model)  {summary['fuel_g']:7.2f} g  {summary['fuel_economy_km_per_l']:6.3f} km/l  "
+              f"{summary['shifts']} shifts; lacking torque {lacking['shortfall_N_m_s']:.1f} N m s "
+              f"in {lacking['intervals']} intervals")
+        print(f"  driven (FMUs)     {summary['forward_fuel_g']:7.2f} g  "
+              f"{summary['forward_fuel_economy_km_per_l']:6.3f} km/l  "
+              f"{summary['forward_shifts']} shifts, {summary['forward_hunting_events']} hunting")
+        for schedule, row in summary["schedules"].items():
+            print(f"  {schedule:9s} model {row['model_fuel_g']:7.2f} g (gap {row['gap_pct']:+5.2f} %), driven "
+                  f"{row['forward_fuel_economy_km_per_l']:6.3f} km/l (gap {row['forward_gap_pct']:+5.2f} %), "
+                  f"{row['forward_hunting_events']} hunting")
+        print("wrote " + ", ".join(str(path) for path in written))
+    if args.docs:
+        command = " ".join(["driveline optimal", "--cycle", args.cycle]
+                           + (["--optimised", args.optimised] if args.optimised else [])
+                           + ["--out", args.out, "--docs", args.docs])
+        print(f"wrote {write_optimal_page(summaries, args.docs, command)}")
     return 0
 
 
@@ -322,7 +365,9 @@ def parser() -> argparse.ArgumentParser:
     chart.set_defaults(handler=command_chart)
 
     design = commands.add_parser("design", help="design a shift schedule (paper III.A dynamic, III.B economy)")
-    design.add_argument("--method", choices=DESIGN_METHODS, required=True)
+    design.add_argument("--method", choices=(*DESIGN_METHODS, TUNED_METHOD), required=True,
+                        help="dynamic (III.A), economy (III.B), or optimal: economy and dynamic lines scaled and "
+                        "blended, tuned toward the fuel bound by scipy over closed-loop runs")
     design.add_argument("--vehicle", default=RunConfig.vehicle, help="vehicle name or TOML file")
     design.add_argument("--pedal-step", type=float, default=DesignOptions.pedal_step_pct, help="pedal grid step (%%)")
     design.add_argument("--buffer", type=float, default=DesignOptions.buffer_zone, help="buffer zone A of eq. (17), paper 0.40-0.45")
@@ -331,6 +376,12 @@ def parser() -> argparse.ArgumentParser:
     design.add_argument("--three-parameter", action="store_true",
                         help="economy: write the schedule over pedal x acceleration")
     design.add_argument("--engine-fmu", help="take the engine maps from this Engine FMU (probed) instead of the spec")
+    design.add_argument("--cycles", default=",".join(TUNED_CYCLES),
+                        help="optimal: the cycles whose fuel is minimised, comma-separated (default %(default)s)")
+    design.add_argument("--wot-limit-s", type=float,
+                        help="optimal: the slowest 0-97 km/h time allowed, s (default: the dynamic schedule's + 5 %%)")
+    design.add_argument("--max-evaluations", type=int, default=TUNED_EVALUATIONS,
+                        help="optimal: closed-loop evaluations at most (default %(default)s)")
     design.add_argument("--out", required=True, help="schedule file to write (FILE.toml; the plot goes to FILE.png)")
     design.set_defaults(handler=command_design)
 
@@ -350,7 +401,8 @@ def parser() -> argparse.ArgumentParser:
 
     optimal = commands.add_parser("optimal", help="fuel-optimal gear sequence of a cycle (dynamic programming), "
                                   "driven, against the dynamic and economy schedules")
-    optimal.add_argument("--cycle", required=True, help="drive cycle name or CSV file (time_s,speed_kmh)")
+    optimal.add_argument("--cycle", required=True, help="drive cycle name or CSV file (time_s,speed_kmh); several "
+                         "comma-separated, each then in its own folder under --out")
     optimal.add_argument("--vehicle", default=RunConfig.vehicle, help="vehicle name or TOML file (default %(default)s)")
     optimal.add_argument("--shift-penalty-g", type=float, default=OptimalOptions.shift_penalty_g,
                          help="price of a shift, g of fuel (default %(default)s)")
@@ -359,6 +411,9 @@ def parser() -> argparse.ArgumentParser:
     optimal.add_argument("--converter", choices=CONVERTER_MODES, default=OptimalOptions.converter,
                          help="torque converter in the DP model: through its tables, or locked above idle "
                          "(default %(default)s; optimal.json has both)")
+    optimal.add_argument("--optimised", metavar="FILE.toml",
+                         help="also compare this schedule (e.g. from design --method optimal) as 'optimised'")
+    optimal.add_argument("--docs", metavar="DIR", help="write DIR/optimal.md: the how-far-from-optimal table")
     optimal.add_argument("--out", required=True, help="folder for optimal.json, gears.csv and gears.png")
     optimal.set_defaults(handler=command_optimal)
 

@@ -16,6 +16,9 @@ DESIGN_METHODS = ("dynamic", "economy")  #: paper III.A best acceleration, III.B
 DOWNSHIFT_RULES = ("robust", "per-pedal")  #: how the buffer zone of eq. (17) sets the downshift lines
 WOT_MAX_DURATION_S = 60.0  #: the wide-open-throttle test ends at 100 km/h, or at the latest here
 CONVERTER_MODES = ("slipping", "locked")  #: how the optimal-shift model treats the torque converter
+TUNED_METHOD = "optimal"  #: ``design --method optimal``: a schedule tuned toward the fuel bound over closed-loop runs
+TUNED_CYCLES = ("ECE-15", "EUDC")  #: the cycles whose fuel the tuned schedule minimises
+TUNED_EVALUATIONS = 80  #: closed-loop evaluations the tuning may spend
 
 
 @dataclass(frozen=True)

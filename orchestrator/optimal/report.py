@@ -1,0 +1,153 @@
+"""``docs/optimal.md``: how far each schedule is from the fuel-optimal gear sequence, and the model's choices.
+
+Generated from the summaries ``optimal_study`` writes (one per cycle); never edited by hand.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from orchestrator.atomic import write_text
+
+COLUMNS = ("dynamic", "economy", "optimised")
+
+
+def how_far_table(summaries: dict[str, dict]) -> str:
+    """Markdown: per cycle the bound and driven optimum, and each schedule's km/l with its gaps."""
+    names = [name for name in COLUMNS if all(name in s["schedules"] for s in summaries.values())]
+    head = ("| cycle | bound, DP model (km/l) | driven optimum (km/l) | "
+            + " | ".join(f"{name} (km/l; gap model / driven)" for name in names) + " |")
+    lines = [head, "|" + "---|" * (3 + len(names))]
+    for cycle, s in summaries.items():
+        cells = [f"{s['schedules'][n]['forward_fuel_economy_km_per_l']:.3f}; "
+                 f"{s['schedules'][n]['gap_pct']:+.2f} % / {s['schedules'][n]['forward_gap_pct']:+.2f} %"
+                 + (f", {s['schedules'][n]['forward_hunting_events']} hunting" if s['schedules'][n]['forward_hunting_events'] else "")
+                 for n in names]
+        lines.append(f"| {cycle} | {s['fuel_economy_km_per_l']:.3f} ({s['fuel_g']:.1f} g) | "
+                     f"{s['forward_fuel_economy_km_per_l']:.3f} ({s['forward_shifts']} shifts, "
+                     f"{s['forward_hunting_events']} hunting) | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def converter_table(summaries: dict[str, dict]) -> str:
+    """Markdown: the bound and its driven optimum with the converter slipping and locked."""
+    lines = ["| cycle | slipping: bound / driven (km/l) | locked: bound / driven (km/l) |", "|---|---|---|"]
+    for cycle, s in summaries.items():
+        t = s["converter_treatments"]
+        lines.append(f"| {cycle} | " + " | ".join(
+            f"{t[m]['fuel_economy_km_per_l']:.3f} / {t[m]['forward_fuel_economy_km_per_l']:.3f}"
+            f" ({t[m]['shifts']} shifts)" for m in ("slipping", "locked")) + " |")
+    return "\n".join(lines)
+
+
+def write_optimal_page(summaries: dict[str, dict], docs_dir: str | Path, command: str) -> Path:
+    """Write ``optimal.md`` in ``docs_dir`` from the per-cycle summaries; ``command`` is the one that made them."""
+    first = next(iter(summaries.values()))
+    options = first["options"]
+    lacking = {cycle: s["lacking_torque"] for cycle, s in summaries.items()}
+    text = PAGE.format(
+        command=command, table=how_far_table(summaries), converters=converter_table(summaries),
+        penalty=options["shift_penalty_g"], dwell=options["min_dwell_s"], step=options["step_s"],
+        shortfall=options["shortfall_penalty_g_per_nms"],
+        lacking="\n".join(f"* {cycle}: no gear kept through the interval has the torque at "
+                          f"{_times(v['no_gear_held_suffices_times_s'])}; the optimum lacks "
+                          f"{v['shortfall_N_m_s']:.1f} N m s in {v['intervals']} intervals"
+                          + (f" (at {_times(v['times_s'])})" if v["intervals"] else "")
+                          for cycle, v in lacking.items()))
+    return write_text(Path(docs_dir) / "optimal.md", text)
+
+
+def _times(times: list[float]) -> str:
+    if not times:
+        return "no time"
+    shown = ", ".join(f"{t:g}" for t in times[:12])
+    return f"t = {shown}{', ...' if len(times) > 12 else ''} s ({len(times)} intervals)"
+
+
+PAGE = """# How far from optimal
+
+Written by `{command}` (`orchestrator/optimal/report.py`); do not edit by hand. For each cycle:
+the **bound**, the fuel-optimal gear sequence found by dynamic programming in a backward,
+quasi-static model of the car (`orchestrator/optimal/model.py`, `dp.py`); the **driven
+optimum**, that sequence given to the closed loop as a gear time table (the PID driver, the plant
+FMUs); and the schedules driven in closed loop. "gap model" is the schedule's closed-loop gear
+sequence evaluated in the DP model against the bound; "gap driven" is the fuel per distance
+of the schedule's run over the driven optimum's (both %, positive = more fuel).
+
+{table}
+
+DP options: shift penalty {penalty:g} g per shift, minimum time in a gear {dwell:g} s, time
+step {step:g} s, full-load shortfall priced at {shortfall:g} g per N m s.
+
+## The model (what the paper leaves open, and what we chose)
+
+The DP model is backward-facing and quasi-static: the cycle's speed trace is sampled every
+{step:g} s, each interval has its mean speed and a constant acceleration, and the gear is held
+over an interval. Everything comes from the vehicle spec (`orchestrator/vehicles/paper.toml`;
+sources in `docs/model.md`). Units SI inside; fuel in g and km/l at the edges.
+
+* **Road load and inertias.** Wheel force F = (m + J_w/R_w^2) a + c_r m g + F0 + F1 v +
+  (1/2 rho A c_d + F2) v^2 (no road load at standstill), as the Vehicle model. The turbine and
+  gearbox input inertia J_in acts at the turbine, J_in (R_g R_fd / R_w) a.
+* **Gearbox and final drive efficiency in both directions** (eq. 6, 8 as the plant has them):
+  the input torque is the output torque / (R eta) when power flows to the wheels, x eta / R when
+  it flows back (engine braking).
+* **The converter from its tables**, two treatments (`--converter`):
+  * `slipping` (default; the plant's converter, which has no lock-up clutch): the engine speed
+    at which the K-factor and torque-ratio tables pass the turbine torque at the turbine speed
+    (the tables inverted on 4000 speed-ratio samples, the coupling-point taper and the overrun
+    fluid coupling as in `TorqueConverter.mo`), the impeller torque from the tables;
+  * `locked` (the paper's design assumption, section III): engine at the turbine speed, torque
+    ratio 1; below idle the engine idles.
+
+  What each does (bound in the model / that optimum driven through the FMUs):
+
+{converters}
+
+  Locked, the model has no slip losses and its bound is far below anything the car can drive;
+  its optimum, driven through the slipping plant, is about as good as the slipping one.
+* **Engine inertia through the transition cost.** J_e + J_p turns at engine speed; the torque
+  to change it, (J_e + J_p)(omega_k - omega_(k-1)) / dt, depends on the gear of this interval
+  and of the one before, so the stage cost is a (previous gear, gear) matrix per interval.
+  Before the first interval the engine idles. Energy released by slowing the engine offsets the
+  load of the same interval; what exceeds it is lost to the brakes. The plant instead carries
+  the flywheel's energy into the next seconds (with J_e = 2.7 kg m2 the engine slows over 3-4 s
+  after a ramp, fuel cut, while the car cruises). This is the model's main bias: on ECE-15 it
+  puts the schedules' fuel about 7 % above their closed-loop fuel (the table's "model" against
+  "driven" columns).
+* **Idle governor and fuel cut, as the Engine model.** The engine never turns below idle (800
+  rpm; the governor holds it, the converter then passes more than asked and the brakes take the
+  rest). With the torque asked at or below the closed-throttle torque and the engine above idle,
+  the throttle is 0 and no fuel flows; otherwise fuel = max(map(omega, max(T, 0)), 0).
+* **Limits.** Above full load the engine gives its full-load torque and the torque it lacks is
+  a *soft* limit: priced at {shortfall:g} g per N m s (about 50 times the fuel a N m s costs),
+  so the DP lacks torque only where no sequence avoids it, and reported. Above the rev
+  limiter's start (4900 rpm, where the Engine FMU starts cutting fuel) a point is impossible
+  (cost infinite); a cycle no sequence can drive is an error.
+* **Fuel** from the map (bilinear, Willans-line extrapolation as the Engine FMU).
+* **Shift penalty and minimum dwell.** The state is (gear, intervals in it up to the dwell);
+  a shift is allowed after the minimum dwell and costs the penalty. Defaults: {penalty:g} g
+  (a tie-break: without it the DP shifts at standstill, where every gear costs the same) and
+  {dwell:g} s (at 1-2 s the driven optimum hunts: 9 and 36 hunting events on ECE-15 with
+  0 g; at 3 s, 0). The gear table starts in 1st, like the shift controller.
+
+## Infeasible points
+
+The paper's car with J_e = 2.7 kg m2 cannot follow the steepest ramps at full load in any one
+gear. What the DP finds:
+
+{lacking}
+
+On ECE-15 the 15 -> 32 km/h ramp (0.94 m/s2) lacks torque in every gear kept through the
+interval, and the optimum still drives it without a shortfall: it upshifts during the ramp, and
+each upshift releases flywheel energy into the car (the acceleration spikes of the closed loop
+in `docs/model.md`). Checked in `tests/test_optimal.py`.
+
+## Checks
+
+`tests/test_optimal.py`: the DP equals a brute force over all gear sequences (random costs with
+impossible points, and the car on a 7 s cycle, both converter treatments, with penalties and
+dwell), a hand-worked 2-gear case, a cruise's stage cost by hand from the map, fuel cut, idle
+and rev limit, the converter against the TorqueConverter FMU and its inverse against brentq,
+the gear table in closed loop. The DP takes about 12 ms on WLTC-3b (`docs/benchmarks.md`).
+"""
