@@ -48,9 +48,9 @@ def quiet_simulate(*args, **kwargs):
 
 
 @pytest.mark.parametrize("name", ["modes2", "modes3"])
-def test_an_enumeration_input_by_item_name_or_number_reaches_the_outputs(fmus, tmp_path, name):
+def test_enumeration_and_boolean_inputs_by_name_or_number_reach_the_outputs(fmus, tmp_path, name):
     csv = tmp_path / "in.csv"
-    csv.write_text("time,Input.mode,x,note\n0,Off,1,hello\n0.45,3,2,hello\n0.7,Eco,3,hello\n")
+    csv.write_text("time,Input.mode,x,boost,note\n0,Off,1,false,hello\n0.45,3,2,true,hello\n0.7,Eco,3,0,hello\n")
     with pytest.warns(FmuWarning, match=r"String outputs, which are not recorded.*: message"):
         result = simulate(fmus[name], csv)
     signals, time = result.signals, result.signals["time"].to_numpy()
@@ -58,9 +58,10 @@ def test_an_enumeration_input_by_item_name_or_number_reaches_the_outputs(fmus, t
     rows = np.array([0, 0.45, 0.7])
     mode = sampled(time, rows, np.array([1.0, 3.0, 2.0]), held=True)
     x = sampled(time, rows, np.array([1.0, 2.0, 3.0]), held=False)
+    boost = sampled(time, rows, np.array([0.0, 1.0, 0.0]), held=True)
     assert list(mode) == [1, 1, 1, 1, 1, 1, 3, 3, 2, 2, 2]
     np.testing.assert_array_equal(signals["modeOut"], mode)
-    np.testing.assert_allclose(signals["y"], 10 * mode + x, rtol=1e-12)
+    np.testing.assert_allclose(signals["y"], 10 * mode + x + 1000 * boost, rtol=1e-12)
     assert set(signals["labelLength"]) == {len("plain")} and set(signals["noteLength"]) == {len("hello")}
     assert result.metadata["enumerations"] == {"modeOut": DRIVING_MODE}
 
@@ -110,7 +111,7 @@ def test_a_system_file_takes_enumeration_items_for_inputs_and_parameters(fmus, t
     path = tmp_path / "modes.toml"
     path.write_text(f'[components.ecu]\nkind = "fmu"\npath = "{fmus["modes2"]}"\n'
                     'parameters = { level = "Eco", label = "abc" }\n'
-                    '[inputs]\n"ecu.Input.mode" = "Sport"\n"ecu.x" = 0.5\n"ecu.note" = 4\n')
+                    '[inputs]\n"ecu.Input.mode" = "Sport"\n"ecu.x" = 0.5\n"ecu.boost" = 1\n"ecu.note" = 4\n')
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FmuWarning)
         with pytest.raises(SystemDescriptionError, match=r"'ecu.note' is a String input, which no signal carries \(signals are "
@@ -122,7 +123,7 @@ def test_a_system_file_takes_enumeration_items_for_inputs_and_parameters(fmus, t
         system = System.from_toml(path, fmu_factory=FmuSlave)
         result = run_experiment(system, Experiment(stop_time=0.3, step_size=0.1))
     assert set(result.signals["ecu.modeOut"]) == {3.0}
-    assert set(result.signals["ecu.y"]) == {10 * 3 + 0.5 + 100 * (2 - 1)}
+    assert set(result.signals["ecu.y"]) == {10 * 3 + 0.5 + 100 * (2 - 1) + 1000 * 1}
     assert set(result.signals["ecu.labelLength"]) == {3.0} and set(result.signals["ecu.noteLength"]) == {1.0}
     path.write_text(path.read_text().replace('"ecu.Input.mode" = "Sport"', '"ecu.Input.mode" = "Turbo"'))
     with pytest.raises(SystemDescriptionError, match=r"\[inputs\] 'ecu.Input.mode': 'Turbo' is no item"), \

@@ -23,6 +23,8 @@
       <Integer/></ScalarVariable>
     <ScalarVariable name="noteLength" valueReference="5" causality="output" variability="discrete">
       <Integer/></ScalarVariable>
+    <ScalarVariable name="boost" valueReference="17" causality="input" variability="discrete">
+      <Boolean start="false"/></ScalarVariable>
     <ScalarVariable name="level" valueReference="16" causality="parameter" variability="fixed">
       <Enumeration declaredType="DrivingMode" start="1"/></ScalarVariable>
     <ScalarVariable name="label" valueReference="100" causality="parameter" variability="fixed">
@@ -35,10 +37,10 @@
   <ModelStructure>
     <Outputs>
       <Unknown index="3" dependencies="1"/>
-      <Unknown index="4" dependencies="1 2"/>
+      <Unknown index="4" dependencies="1 2 7"/>
       <Unknown index="5" dependencies=""/>
-      <Unknown index="6" dependencies="9"/>
-      <Unknown index="10" dependencies="1"/>
+      <Unknown index="6" dependencies="10"/>
+      <Unknown index="11" dependencies="1"/>
     </Outputs>
   </ModelStructure>
 </fmiModelDescription>

@@ -28,6 +28,7 @@
     <UInt64 name="h" valueReference="13" causality="input" variability="discrete" start="9000000000000000"/>
     <Float32 name="r" valueReference="14" causality="input" start="0.5"/>
     <Float64 name="total" valueReference="15" causality="output"/>
+    <Boolean name="boost" valueReference="17" causality="input" variability="discrete" start="false"/>
     <Enumeration name="level" valueReference="16" causality="parameter" variability="fixed" declaredType="DrivingMode" start="1"/>
     <String name="label" valueReference="100" causality="parameter" variability="fixed"><Start value="plain"/></String>
     <String name="note" valueReference="101" causality="input" variability="discrete"><Start value="none"/></String>
@@ -35,7 +36,7 @@
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="2" dependencies="0"/>
-    <Output valueReference="3" dependencies="0 1"/>
+    <Output valueReference="3" dependencies="0 1 17"/>
     <Output valueReference="4"/>
     <Output valueReference="5" dependencies="101"/>
     <Output valueReference="15" dependencies="6 7 8 9 10 11 12 13 14"/>
