@@ -24,14 +24,22 @@ from orchestrator.vehicles import VehicleSpec, VehicleSpecError
 
 
 @dataclass(frozen=True)
+class ShippedFmu:
+    """An FMU as a task refers to it: its file name (for messages) and the SHA-256 of its bytes."""
+
+    name: str
+    sha256: str
+
+
+@dataclass(frozen=True)
 class Task:
-    """One run as a worker gets it; ``fmus`` maps each plant role to its FMU's SHA-256."""
+    """One run as a worker gets it; ``fmus`` gives the FMU of each plant role."""
 
     key: str
     vehicle: VehicleSpec
     cycle: DriveCycle
     schedule: ShiftSchedule
-    fmus: Mapping[str, str]
+    fmus: Mapping[str, ShippedFmu]
     step_s: float
     algorithm: str
     wot: bool
@@ -48,7 +56,7 @@ class PlannedRun:
     def identity(self) -> dict[str, object]:
         """The table columns that say which run this is: cycle, schedule, swept values, FMU checksums, key."""
         return {"cycle": self.run.cycle, "schedule": self.run.schedule, **self.run.values,
-                **{f"{FMU_PREFIX}{role}.sha256": sha for role, sha in self.task.fmus.items()}, "key": self.task.key}
+                **{f"{FMU_PREFIX}{role}.sha256": fmu.sha256 for role, fmu in self.task.fmus.items()}, "key": self.task.key}
 
 
 @dataclass(frozen=True)
@@ -88,9 +96,9 @@ def plan_sweep(sweep: Sweep) -> Plan:
                 data = path.read_bytes()
                 checksums[path] = hashlib.sha256(data).hexdigest()
                 fmus[checksums[path]] = data
-            roles[role] = checksums[path]
+            roles[role] = ShippedFmu(path.name, checksums[path])
         cycle, schedule = sweep.cycles[run.cycle], schedules[variant_id, run.schedule]
-        key = run_key(vehicle, cycle, schedule, roles, sweep.step_s, RunConfig.algorithm, sweep.wot)
+        key = run_key(vehicle, cycle, schedule, {role: fmu.sha256 for role, fmu in roles.items()}, sweep.step_s, RunConfig.algorithm, sweep.wot)
         if key in seen:
             raise SweepFileError(f"{sweep.path}: the runs {_described(seen[key])} and {_described(run)} are the same "
                                  "run (same vehicle values, cycle, schedule and FMUs); list each value once")

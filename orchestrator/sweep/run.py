@@ -28,7 +28,7 @@ import dask
 from distributed import Client, Future, KilledWorker, LocalCluster, wait
 
 from orchestrator.atomic import write_text
-from orchestrator.sweep.file import Sweep
+from orchestrator.sweep.file import FMU_PREFIX, Sweep
 from orchestrator.sweep.plan import PlannedRun, plan_sweep
 from orchestrator.sweep.table import RunsTable, table_row
 from orchestrator.sweep.task import Outcome, execute, one_line
@@ -36,8 +36,8 @@ from orchestrator.sweep.task import Outcome, execute, one_line
 LOCAL_CONFIG = {"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}
 #: the workers' and the scheduler's own log: a dying worker is a failed row here, not a log message
 QUIET = {"DASK_LOGGING__DISTRIBUTED": "critical"}
-CRASHED = ("the worker process died during the run: a crash in native code (an FMU's segmentation fault, "
-           "abort or exit); the FMUs of the run: {fmus}")
+CRASHED = ("the worker process died during the run: a crash (segmentation fault, abort or exit) in the native "
+           "code of one of its FMUs: {fmus}")
 CONNECT_TIMEOUT_S = 10.0
 HUNG = "no result after timeout_s = {timeout:g} s (a hanging FMU?); its worker was restarted"
 
@@ -59,8 +59,12 @@ class SweepSummary:
 
 
 def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None, scheduler: str | None = None,
-              retry_failed: bool = False, log: TextIO = sys.stderr) -> SweepSummary:
-    """Run the runs of ``sweep`` not yet in ``out/runs.parquet`` (and, with ``retry_failed``, the failed ones)."""
+              retry_failed: bool = False, log: TextIO | None = None) -> SweepSummary:
+    """Run the runs of ``sweep`` not yet in ``out/runs.parquet`` (and, with ``retry_failed``, the failed ones).
+
+    Progress goes to ``log`` (default: stderr).
+    """
+    log = log or sys.stderr
     plan = plan_sweep(sweep)
     table = RunsTable(Path(out))
     finished = {p.task.key: table.status(p.task.key) for p in plan.runs}
@@ -140,7 +144,7 @@ def _results(client: Client, todo: list[PlannedRun], fmus: dict[str, bytes],
     while waiting or running:
         while waiting and len(running) < max(1, sum(client.nthreads().values())):
             planned = waiting.pop()
-            needed = {sha: fmus[sha] for sha in planned.task.fmus.values()}
+            needed = {fmu.sha256: fmus[fmu.sha256] for fmu in planned.task.fmus.values()}
             future = client.submit(execute, planned.task, needed, pure=False,
                                    key=f"run-{planned.task.key[:16]}-{clock.time_ns()}")
             running[future] = planned, clock.monotonic()
@@ -168,7 +172,8 @@ def _outcome(future: Future, planned: PlannedRun, elapsed: float) -> Outcome:
         return Outcome("failed", f"the task was {future.status} by the cluster", {}, elapsed)
     error = future.exception()
     if isinstance(error, KilledWorker):
-        fmus = ", ".join(f"{role} {sha[:12]}" for role, sha in planned.task.fmus.items())
+        fmus = ", ".join(f"{role} {planned.run.values.get(FMU_PREFIX + role, fmu.name)}"
+                         for role, fmu in planned.task.fmus.items())
         return Outcome("failed", CRASHED.format(fmus=fmus), {}, elapsed)
     return Outcome("failed", one_line(error), {}, elapsed)
 

@@ -2,7 +2,7 @@
 
 A failure of the run (an FMU error, a non-finite signal, a bad variant) is part of the outcome,
 never an exception, so that the sweep records it and goes on. The FMUs arrive as bytes named by
-their SHA-256 and are kept in a cache folder on the worker's machine, one file per checksum.
+their SHA-256 and are kept in a cache folder on the worker's machine, one folder per checksum.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from orchestrator.analysis.wot import wot_test
 from orchestrator.atomic import atomic_write
 from orchestrator.config import RunConfig
 from orchestrator.run import RunOutput, drive
-from orchestrator.sweep.plan import Task
+from orchestrator.sweep.plan import ShippedFmu, Task
 
 FMU_CACHE = Path(tempfile.gettempdir()) / "driveline-fmus"
 
@@ -41,7 +41,7 @@ def execute(task: Task, fmus: Mapping[str, bytes]) -> Outcome:
     try:
         config = RunConfig(vehicle=task.vehicle.name, cycle=task.cycle.name, schedule=task.schedule.name,
                            step_size=task.step_s, algorithm=task.algorithm,
-                           fmus={role: str(cached_fmu(sha, fmus[sha])) for role, sha in task.fmus.items()})
+                           fmus={role: str(cached_fmu(fmu, fmus[fmu.sha256])) for role, fmu in task.fmus.items()})
         output = drive(task.vehicle, task.cycle, task.schedule, config)
         figures = output.metrics.to_dict()
         if task.wot:
@@ -52,9 +52,9 @@ def execute(task: Task, fmus: Mapping[str, bytes]) -> Outcome:
     return Outcome("ok", "", figures, clock.perf_counter() - started, output if task.keep_result else None)
 
 
-def cached_fmu(sha256: str, data: bytes) -> Path:
-    """The FMU with this checksum as a file on this machine, written once."""
-    path = FMU_CACHE / f"{sha256}.fmu"
+def cached_fmu(fmu: ShippedFmu, data: bytes) -> Path:
+    """The FMU as a file on this machine (``FMU_CACHE/<sha256>/<name>``), written once."""
+    path = FMU_CACHE / fmu.sha256 / fmu.name
     if not path.is_file():
         with atomic_write(path) as tmp:
             tmp.write_bytes(data)

@@ -1,0 +1,163 @@
+"""Sweeps on a real Dask cluster: a scheduler and two worker processes on the loopback, started here.
+
+A sweep row equals a direct ``driveline run`` to the last digit; a crashing, a hanging and a
+failing FMU fail their runs alone while the sweep goes on; a killed sweep resumes where it was.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import dask
+import pandas as pd
+import pytest
+from distributed import LocalCluster
+
+from faulty_fmu import build_faulty_fmu, copy_fmu
+from orchestrator.analysis.wot import wot_test
+from orchestrator.cli import main
+from orchestrator.schedules.design import schedule_for
+from orchestrator.sweep.run import LOCAL_CONFIG
+from orchestrator.sweep.table import METRIC_COLUMNS
+from orchestrator.vehicles import load_vehicle
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "orchestrator" / "vehicles" / "paper.toml"
+DRIVELINE = Path(sys.executable).parent / "driveline"
+
+
+@pytest.fixture(scope="module")
+def scheduler():
+    """The address of a cluster of two single-threaded worker processes, configured as docs/sweeps.md says."""
+    with dask.config.set(LOCAL_CONFIG), LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                                    host="127.0.0.1", dashboard_address=None) as cluster:
+        yield cluster.scheduler_address
+
+
+def sweep(folder: Path, *args: str, scheduler: str | None = None) -> int:
+    return main(["sweep", str(folder / "study.toml"), "--out", str(folder / "out"), *args,
+                 *(["--scheduler", scheduler] if scheduler else [])])
+
+
+def table(folder: Path) -> pd.DataFrame:
+    return pd.read_parquet(folder / "out" / "runs.parquet")
+
+
+def test_a_sweep_row_equals_a_direct_run_of_the_same_car_to_the_last_digit(tmp_path, scheduler, capsys):
+    (tmp_path / "study.toml").write_text('''
+cycles = ["ECE-15"]
+schedules = ["dynamic"]
+wot = true
+save = "metrics"
+[grid]
+"engine.inertia_kg_m2" = [0.7, 2.7]
+''')
+    assert sweep(tmp_path, "--plot", scheduler=scheduler) == 0
+    rows = table(tmp_path).set_index("engine.inertia_kg_m2")
+    assert sorted(rows.index) == [0.7, 2.7]
+    err = capsys.readouterr().err
+    assert "[2/2] 2 ok, 0 failed, ETA 0 s" in err
+
+    light = tmp_path / "light.toml"  # the variant as a vehicle file of its own, driven by `driveline run`
+    text = PAPER.read_text()
+    assert text.count("inertia_kg_m2 = 2.7 ") == 1
+    light.write_text(text.replace("inertia_kg_m2 = 2.7 ", "inertia_kg_m2 = 0.7 "))
+    subprocess.run([str(DRIVELINE), "run", "--vehicle", str(light), "--schedule", "dynamic", "--no-plots",
+                    "--out", str(tmp_path / "direct")], check=True, capture_output=True)
+    direct = json.loads((tmp_path / "direct" / "metrics.json").read_text())
+    row = rows.loc[0.7]
+    assert row["status"] == "ok" and row["error"] == ""
+    for name in METRIC_COLUMNS:
+        assert row[name] == direct[name], name
+    vehicle = load_vehicle(light)
+    assert row["time_0_97_s"] == wot_test(vehicle, schedule_for(vehicle, "dynamic")).time_0_97_s
+    for role, file in (("engine", "Engine"), ("converter", "TorqueConverter"), ("vehicle", "Vehicle")):
+        assert row[f"fmu.{role}.sha256"] == hashlib.sha256((ROOT / "fmus" / f"{file}.fmu").read_bytes()).hexdigest()
+    # the light flywheel accelerates faster (the paper's WOT times fit it) and the per-run files are there
+    assert row["time_0_97_s"] < rows.loc[2.7, "time_0_97_s"]
+    saved = json.loads((tmp_path / "out" / "runs" / row["key"][:16] / "metrics.json").read_text())
+    assert saved["fuel_economy_km_per_l"] == direct["fuel_economy_km_per_l"]
+    figures = sorted(p.name for p in (tmp_path / "out" / "figures").iterdir())
+    assert figures == ["metrics_vs_engine.inertia_kg_m2.png", "pareto.png"]
+
+
+def short_cycle(folder: Path) -> None:
+    """10 s of driving: the faulty FMUs misbehave from 5 s."""
+    (folder / "short.csv").write_text("time_s,speed_kmh\n0,0\n2,0\n8,20\n10,20\n")
+
+
+def test_crashing_hanging_and_failing_fmus_fail_their_runs_alone(tmp_path, scheduler, capsys):
+    short_cycle(tmp_path)
+    for kind in ("segfault", "hang", "error"):
+        build_faulty_fmu(kind, tmp_path)
+    copy_fmu("Engine", tmp_path)
+    (tmp_path / "study.toml").write_text('''
+cycles = ["short.csv"]
+timeout_s = 6
+[grid]
+"fmu.engine" = ["Engine_segfault.fmu", "Engine_hang.fmu", "Engine_error.fmu", "Engine.fmu"]
+''')
+    assert sweep(tmp_path, scheduler=scheduler) == 1
+    rows = table(tmp_path).set_index("fmu.engine")
+    assert len(rows) == 4
+    assert rows["status"].to_dict() == {"Engine_segfault.fmu": "failed", "Engine_hang.fmu": "failed",
+                                        "Engine_error.fmu": "failed", "Engine.fmu": "ok"}
+    assert rows.loc["Engine_segfault.fmu", "error"].startswith("the worker process died during the run")
+    assert "engine Engine_segfault.fmu" in rows.loc["Engine_segfault.fmu", "error"]
+    assert rows.loc["Engine_hang.fmu", "error"].startswith("no result after timeout_s = 6 s")
+    failing = rows.loc["Engine_error.fmu", "error"]
+    assert "component 'engine'" in failing and "t = 5 s" in failing and "brake disc temperature above 900 K" in failing
+    assert "Engine_error.fmu" in failing
+    assert rows[list(METRIC_COLUMNS)].loc["Engine.fmu"].notna().all()
+    assert rows[list(METRIC_COLUMNS)].drop(index="Engine.fmu").isna().all().all()
+    capsys.readouterr()
+
+    # again: nothing to run; with --retry-failed the three failures run again (and fail again)
+    assert sweep(tmp_path, scheduler=scheduler) == 1
+    assert "4 runs, 4 finished before and skipped (3 of them failed; --retry-failed reruns those)" in \
+        capsys.readouterr().err
+    (tmp_path / "Engine_hang.fmu").unlink()
+    (tmp_path / "study.toml").write_text('''
+cycles = ["short.csv"]
+[grid]
+"fmu.engine" = ["Engine_error.fmu", "Engine.fmu"]
+''')
+    assert sweep(tmp_path, "--retry-failed", scheduler=scheduler) == 1
+    err = capsys.readouterr().err
+    assert "2 runs, 1 finished before and skipped" in err and "[1/1] 0 ok, 1 failed" in err
+
+
+def test_a_killed_sweep_resumes_with_the_runs_it_had(tmp_path, scheduler, capsys):
+    short_cycle(tmp_path)
+    (tmp_path / "study.toml").write_text('''
+cycles = ["ECE-15", "short.csv"]
+[grid]
+"body.mass_kg" = [1000.0, 1100.0, 1200.0]
+''')
+    command = [str(DRIVELINE), "sweep", str(tmp_path / "study.toml"), "--out", str(tmp_path / "out"),
+               "--scheduler", scheduler]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    path = tmp_path / "out" / "runs.parquet"
+    deadline = time.monotonic() + 120
+    while not (path.exists() and len(pd.read_parquet(path)) >= 2):
+        assert process.poll() is None and time.monotonic() < deadline, process.stderr.read().decode()
+        time.sleep(0.02)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    before = pd.read_parquet(path)
+    assert 2 <= len(before) < 6 and (before["status"] == "ok").all()
+
+    assert sweep(tmp_path, scheduler=scheduler) == 0
+    err = capsys.readouterr().err
+    assert f"6 runs, {len(before)} finished before and skipped" in err
+    after = table(tmp_path)
+    assert len(after) == 6 and after["key"].is_unique and (after["status"] == "ok").all()
+    kept = after.set_index("key").loc[before["key"]].reset_index()[before.columns]
+    pd.testing.assert_frame_equal(kept, before)  # the finished runs were not run again
