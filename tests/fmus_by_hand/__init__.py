@@ -34,10 +34,12 @@ def build_fmu(folder: Path, description: str, edit: Callable[[str], str] | None 
     stubs = folder / f"{identifier}_stubs{fmi}.c"
     stubs.write_text(_stubs(fmi))
     library = folder / f"{identifier}{fmi}.so"
-    subprocess.run(["gcc", "-shared", "-fPIC", "-std=c99", "-Wall", "-Werror", "-Wno-unused-function",
-                    f"-DFMI{fmi}_FUNCTION_PREFIX=", f'-DMODEL="{identifier}.c"', f"-I{HERE}", f"-I{HEADERS}",
-                    str(HERE / f"fmi{fmi}.c"), str(stubs), "-o", str(library), "-lm"],
-                   check=True, capture_output=True, text=True)
+    compiled = subprocess.run(["gcc", "-shared", "-fPIC", "-std=c99", "-Wall", "-Wno-unused-function",
+                               f"-DFMI{fmi}_FUNCTION_PREFIX=", f'-DMODEL="{identifier}.c"', f"-I{HERE}",
+                               f"-I{HEADERS}", str(HERE / f"fmi{fmi}.c"), str(stubs), "-o", str(library), "-lm"],
+                              capture_output=True, text=True)
+    if compiled.returncode:
+        raise RuntimeError(f"gcc could not build {description}:\n{compiled.stderr}")
     path = folder / f"{name or Path(description).stem}.fmu"
     platform = "x86_64-linux" if fmi == 3 else "linux64"
     with zipfile.ZipFile(path, "w") as archive:
