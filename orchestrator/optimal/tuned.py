@@ -20,7 +20,7 @@ from scipy.optimize import minimize
 
 from orchestrator.analysis.wot import wot_test
 from orchestrator.config import TUNED_CYCLES, TUNED_EVALUATIONS
-from orchestrator.cycles import load_cycle
+from orchestrator.cycles import DriveCycle, load_cycle
 from orchestrator.run import drive
 from orchestrator.schedules import ScheduleError, ShiftSchedule
 from orchestrator.schedules.design import schedule_for
@@ -57,15 +57,18 @@ def tuned_schedule(economy: ShiftSchedule, dynamic: ShiftSchedule, parameters: S
                          "economy lines scaled and blended toward the dynamic ones, tuned toward the DP fuel bound")
 
 
-def tune(vehicle: VehicleSpec, cycles: Sequence[str] = TUNED_CYCLES, wot_limit_s: float | None = None,
+def tune(vehicle: VehicleSpec, cycles: Sequence[str | DriveCycle] = TUNED_CYCLES, wot_limit_s: float | None = None,
          max_evaluations: int = TUNED_EVALUATIONS) -> Tuning:
-    """Tune the parameters from (1, ..., 1, A of the designs, 0) by Nelder-Mead over closed-loop runs."""
+    """Tune the parameters from (1, ..., 1, A of the designs, 0) by Nelder-Mead over closed-loop runs on
+    ``cycles`` (names or cycles)."""
+    traces = [load_cycle(c) if isinstance(c, str) else c for c in cycles]
+    if not traces:
+        raise ValueError("give at least one cycle to tune the schedule on")
+    if wot_limit_s is not None and not 0 < wot_limit_s < np.inf:
+        raise ValueError(f"the 0-97 km/h limit must be a positive time (s), got {wot_limit_s!r}")
     economy, dynamic = schedule_for(vehicle, "economy"), schedule_for(vehicle, "dynamic")
     top = _top_speeds(vehicle)
     limit = wot_test(vehicle, dynamic).time_0_97_s * WOT_MARGIN if wot_limit_s is None else wot_limit_s
-    if not limit > 0:
-        raise ValueError(f"the WOT limit must be a positive time (s), got {limit!r}")
-    traces = [load_cycle(name) for name in cycles]
     pairs = economy.gears - 1
     start = np.array([1.0] * pairs + [_buffer(economy), 0.0])
     low = np.array([BOUNDS["scale"][0]] * pairs + [BOUNDS["buffer"][0], BOUNDS["blend"][0]])
