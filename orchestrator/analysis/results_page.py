@@ -134,7 +134,7 @@ upshift has to slow it down and every speed gain spin it up. With J_e = {light['
 and schedules designed for that car, the same test gives {light['dynamic']['time_0_97_s']:.2f} s (dynamic)
 and {light['economy']['time_0_97_s']:.2f} s (economy), close to the paper's, and the dynamic one is
 still the faster. The paper's WOT times are consistent with a light flywheel, not with its
-Appendix A value.
+Appendix A value. Table I over J_e from 0.2 to 2.7 kg m2, a sweep: [je_sensitivity.md](je_sensitivity.md).
 
 **Downshift rule.** With the paper's eq. (18) applied at each pedal (`--downshift per-pedal`) the
 closed loop hunts: {hunt['dynamic']['hunting_events']} and {hunt['economy']['hunting_events']} hunting
