@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import warnings
 from pathlib import Path
@@ -26,11 +27,12 @@ def user_errors() -> tuple[type[Exception], ...]:
     from orchestrator.cycles import CycleError
     from orchestrator.fmi import FmuArchiveError, FmuError
     from orchestrator.master import SimulationError
+    from orchestrator.outputs import OutputError
     from orchestrator.schedules import ScheduleError
     from orchestrator.system import SystemDescriptionError
     from orchestrator.vehicles import VehicleSpecError
 
-    return (SimulationError, CycleError, ScheduleError, VehicleSpecError, SystemDescriptionError, FmuError,
+    return (SimulationError, OutputError, CycleError, ScheduleError, VehicleSpecError, SystemDescriptionError, FmuError,
             FmuArchiveError, FileNotFoundError, ValueError)
 
 
@@ -45,8 +47,10 @@ def _parse_fmu_overrides(items: list[str]) -> dict[str, str]:
 
 
 def command_run(args: argparse.Namespace) -> int:
+    from orchestrator.contained import run_contained
     from orchestrator.master import SimulationError
     from orchestrator.metrics import format_table, shift_times
+    from orchestrator.outputs import check_target, staged_folder
     from orchestrator.run import run_cycle, run_system_file
 
     if args.system and (args.fmu or args.inputs or args.reference):
@@ -55,13 +59,15 @@ def command_run(args: argparse.Namespace) -> int:
     config = RunConfig(vehicle=args.vehicle, cycle=args.cycle, schedule=args.schedule, step_size=args.step,
                        algorithm=args.algorithm, fmus=_parse_fmu_overrides(args.fmu), inputs=args.inputs,
                        reference=args.reference)
-    out_dir = Path(args.out)
+    out_dir = check_target(args.out)
+    task, task_args = ((run_system_file, (args.system, args.stop, args.step, args.algorithm, args.vehicle))
+                       if args.system else (run_cycle, (config,)))
     try:
-        output = (run_system_file(args.system, args.stop, args.step, args.algorithm, args.vehicle) if args.system
-                  else run_cycle(config))
+        output = run_contained(task, *task_args, call_timeout_s=args.fmu_timeout)
     except SimulationError as error:
-        raise _partial_written(error, out_dir / "result.csv") from None
-    written = output.save(out_dir, plots=not args.no_plots)
+        raise _partial_written(error, out_dir) from None
+    with staged_folder(out_dir) as staging:
+        written = output.save(staging, plots=not args.no_plots)
     result = output.result
     plant = "monolithic reference" if config.reference else "co-simulation"
     if args.system:
@@ -146,8 +152,6 @@ def command_design(args: argparse.Namespace) -> int:
     print(f"{args.method} schedule for {args.vehicle}: {upshift_table(design)}")
     print(f"wrote {out} and {plot}")
     return 0
-
-
 
 
 def _design_tuned(args: argparse.Namespace) -> int:
@@ -262,23 +266,31 @@ def command_sweep(args: argparse.Namespace) -> int:
     return summary.exit_status
 
 
-def _partial_written(error: SimulationError, path: Path, quoted_header: bool = False) -> SimulationError:
-    """``error``, saying where the result recorded until it (``complete = false`` in its metadata) was written."""
-    written = error.partial_result.write_csv(path, quoted_header=quoted_header)
-    return type(error)(f"{error} (the result up to then is in {written}, marked incomplete)",
-                       error.component, error.time, error.partial_result)
+def _partial_written(error: SimulationError, target: Path, kind: str = "folder") -> SimulationError:
+    """``error``, saying where the result recorded until it (``complete = false``) was written, beside ``target``."""
+    from orchestrator.outputs import write_partial
+
+    if error.partial_result is None or error.partial_result.signals.empty:
+        error.add_note(f"nothing was recorded; {target} is unchanged")
+        return error
+    written = write_partial(error.partial_result, target, kind, quoted_header=kind == "file")
+    error.args = (f"{error}; partial result in {written} (marked incomplete); {target} is unchanged",)
+    return error
 
 
 def command_simulate(args: argparse.Namespace) -> int:
+    from orchestrator.contained import run_contained
     from orchestrator.master import SimulationError
+    from orchestrator.outputs import check_target
     from orchestrator.simulate import simulate
 
     model = Path(args.model)
-    out = Path(args.out or f"{model.stem}_out.csv")
+    out = check_target(args.out or f"{model.stem}_out.csv", kind="file")
     try:
-        result = simulate(model, args.inputs, args.stop, args.step, args.start)
+        result = run_contained(simulate, model, args.inputs, args.stop, args.step, args.start,
+                               call_timeout_s=args.fmu_timeout)
     except SimulationError as error:
-        raise _partial_written(error, out, quoted_header=True) from None
+        raise _partial_written(error, out, kind="file") from None
     result.write_csv(out, quoted_header=True)
     config = result.metadata["config"]
     print(f"simulated {model} from {config['start_time']:g} to {config['stop_time']:g} s, step "
@@ -327,6 +339,8 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--system", metavar="FILE.toml", help="run this system file (components, connections; "
                      "docs/swapping.md) instead of the built-in car; metrics when it has the car's signals")
     run.add_argument("--stop", type=float, help="with --system: stop time (s; default: the end of its drive cycle)")
+    run.add_argument("--fmu-timeout", type=float, metavar="SECONDS",
+                     help="stop the run when one FMU call takes longer than this (default: no limit)")
     run.set_defaults(handler=command_run)
 
     export = commands.add_parser("export", help="export the Modelica plant to FMUs")
@@ -441,7 +455,9 @@ def parser() -> argparse.ArgumentParser:
                           "else the last input time, else 1 s after the start")
     simulate.add_argument("--step", type=float, help="macro step (s); default: the FMU's fixedInternalStepSize, "
                           "else its default step size (SSP: the smallest of its FMUs'), else 1/500 of the run")
-    simulate.add_argument("--out", metavar="CSV", help="result file (default: <model>_out.csv)")
+    simulate.add_argument("--out", metavar="CSV", help="result file (default: <model>_out.csv in the current folder)")
+    simulate.add_argument("--fmu-timeout", type=float, metavar="SECONDS",
+                          help="stop the run when one FMU call takes longer than this (default: no limit)")
     simulate.set_defaults(handler=command_simulate)
 
     info = commands.add_parser("info", help="print an FMU's interface: version, tool, capabilities, variables")
@@ -462,11 +478,24 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     warnings.formatwarning = lambda message, *_: f"driveline {args.command}: warning: {message}\n"
+    from orchestrator.contained import terminate_as_interrupt
+
+    previous = signal.signal(signal.SIGTERM, terminate_as_interrupt)
     try:
         return args.handler(args)
+    except KeyboardInterrupt as interrupt:
+        number = getattr(interrupt, "signal_number", signal.SIGINT)
+        text = str(interrupt) if interrupt.args else f"interrupted ({signal.Signals(number).name})"
+        print(f"driveline {args.command}: {text}", file=sys.stderr)
+        return 128 + number
     except user_errors() as error:
-        print(f"driveline {args.command}: error: {error}", file=sys.stderr)
-        return 2
+        interrupted = hasattr(error, "signal_number")
+        print(f"driveline {args.command}: {'' if interrupted else 'error: '}{error}", file=sys.stderr)
+        for note in getattr(error, "__notes__", ()):
+            print(f"  {note}", file=sys.stderr)
+        return 128 + error.signal_number if interrupted else 2
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -14,9 +14,12 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from orchestrator.master import Master, SimulationError, StopCondition
+from orchestrator.master import Master, Recording, RecordingFactory, SimulationError, StopCondition
 from orchestrator.results import Result
 from orchestrator.system import System
+
+#: where masters record; a contained run's child process records into files its parent can read
+recording_factory: RecordingFactory = Recording.in_memory
 
 
 @dataclass(frozen=True)
@@ -59,6 +62,7 @@ def run_experiment(system: System, experiment: Experiment, metadata: Mapping[str
         record_every=experiment.record_every,
         stop_when=[StopCondition(names.inner(c.signal), c.threshold, c.direction) for c in experiment.stop_when],
         progress=experiment.progress,
+        recording=recording_factory,
     )
     identities = {name: identity for name, c in system.components.items() if (identity := c.identity()) is not None}
     started = clock.perf_counter()

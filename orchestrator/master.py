@@ -13,7 +13,7 @@ import heapq
 import math
 import sys
 import time as clock
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -57,6 +57,28 @@ class SimulationError(RuntimeError):
         self.component = component
         self.time = time
         self.partial_result = partial_result
+
+    def __reduce__(self):  # crosses process boundaries whole (a contained run, a sweep worker)
+        return type(self), (str(self), self.component, self.time, self.partial_result)
+
+
+class Recording:
+    """Where a run is written: ``values`` (rows x recorded signals), ``steps`` (each row's macro
+    step) and ``position`` (the macro step being taken and the index in ``Master.order`` of the
+    component being called), so that a watchdog can tell where a run stopped.
+    """
+
+    def __init__(self, values: np.ndarray, steps: np.ndarray, position: np.ndarray):
+        self.values, self.steps, self.position = values, steps, position
+
+    @classmethod
+    def in_memory(cls, rows: int, columns: int, layout: Mapping[str, Any]) -> Recording:
+        """Plain numpy arrays; ``layout`` (names, units, order, times, metadata) is not needed here."""
+        return cls(np.empty((rows, columns)), np.empty(rows, dtype=np.int64), np.zeros(2, dtype=np.int64))
+
+
+#: how a master gets its ``Recording``: (rows, columns, layout) -> Recording
+RecordingFactory = Callable[[int, int, Mapping[str, Any]], Recording]
 
 
 def execution_order(system: System) -> list[Component]:
@@ -104,7 +126,8 @@ class Master:
     them); by default all outputs. Every ``record_every``-th macro step is kept, and the
     last one always. ``stop_when`` ends the run at the first macro step after which any of its
     conditions holds. ``progress`` shows a bar on stderr; ``None`` shows it only when
-    stderr is a terminal and the run takes more than a second.
+    stderr is a terminal and the run takes more than a second. ``recording`` allocates the
+    arrays the run is written into (shared ones let another process read a crashed run).
     """
 
     def __init__(
@@ -117,6 +140,7 @@ class Master:
         record_every: int = 1,
         stop_when: Sequence[StopCondition] = (),
         progress: bool | None = None,
+        recording: RecordingFactory = Recording.in_memory,
     ):
         if not step_size > 0:
             raise ValueError(f"step_size must be positive, not {step_size}")
@@ -130,6 +154,7 @@ class Master:
         self.algorithm = algorithm
         self.record_every = record_every
         self.progress = sys.stderr.isatty() if progress is None else progress
+        self.recording = recording
         self.order = execution_order(system)
         self._slots, self._start = self._allocate_slots()
         drivers = system.drivers()
@@ -181,19 +206,18 @@ class Master:
             **(metadata or {}),
         }
         capacity = len(range(0, n_steps + 1, self.record_every)) + (n_steps % self.record_every != 0)
-        recording = np.empty((capacity, len(self.recorded)))
-        recorded_steps = np.empty(capacity, dtype=np.int64)
+        layout = {"columns": self.recorded, "units": {"time": "s", **self._units}, "order": [c.name for c in self.order],
+                  "start_time": start_time, "step_size": h, "metadata": info}
+        recording = self.recording(capacity, len(self.recorded), layout)
 
         def result(row: int, complete: bool) -> Result:
-            frame = pd.DataFrame(recording[:row], columns=self.recorded)
-            frame.insert(0, "time", start_time + recorded_steps[:row] * h)
-            return Result(frame, {"time": "s", **self._units}, {**info, "complete": complete})
+            return recorded_result(recording, row, layout, complete)
 
         error: SimulationError | None = None
         try:
-            values = self._initialize(start_time)
-            recording[0], recorded_steps[0] = values[self._record_index], 0
-            rows = self._loop(values, n_steps, start_time, recording, recorded_steps)
+            values = self._initialize(start_time, recording.position)
+            recording.values[0], recording.steps[0] = values[self._record_index], 0
+            rows = self._loop(values, n_steps, start_time, recording)
         except _Failure as failure:
             error = SimulationError(
                 f"component {failure.component.name!r} failed {failure.doing} t = {failure.time:g} s: {failure.__cause__}",
@@ -215,16 +239,21 @@ class Master:
             ) from exc
         return result(rows, True)
 
-    def _initialize(self, start_time: float) -> np.ndarray:
-        """Initialise every component, then propagate until the start values are consistent."""
+    def _initialize(self, start_time: float, position: np.ndarray) -> np.ndarray:
+        """Initialise every component, then propagate until the start values are consistent.
+
+        ``position`` says where: macro step -1 (initialisation) and the component's index.
+        """
         values = self._start.copy()
         component = self.order[0]
+        position[0] = -1
         try:
-            for component in self.order:
+            for position[1], component in enumerate(self.order):
                 component.initialize(start_time)
             for _ in self.order:  # one pass per component bounds any chain of feedthrough
                 before = values.copy()
-                for component, inputs, outputs in zip(self.order, self._input_index, self._output_index):
+                for position[1], (component, inputs, outputs) in enumerate(
+                        zip(self.order, self._input_index, self._output_index)):
                     component.set_inputs(values[inputs])
                     values[outputs] = component.get_outputs()
                 if np.array_equal(values, before, equal_nan=True):
@@ -233,13 +262,12 @@ class Master:
             raise _Failure(component, "to initialise at", start_time, 0) from exc
         return values
 
-    def _loop(
-        self, values: np.ndarray, n_steps: int, t0: float, recording: np.ndarray, recorded_steps: np.ndarray
-    ) -> int:
+    def _loop(self, values: np.ndarray, n_steps: int, t0: float, recording: Recording) -> int:
         """The macro steps, recording into the pre-allocated rows after the first; returns the rows used."""
         h = self.step_size
         jacobi = self.algorithm == "jacobi"
         record_index, record_every, stops = self._record_index, self.record_every, self._stops
+        samples, recorded_steps, position = recording.values, recording.steps, recording.position
         bar = _ProgressBar(n_steps, t0, h) if self.progress else None
         next_check = 1 if bar else -1
         row, t, component = 1, t0, self.order[0]
@@ -250,14 +278,17 @@ class Master:
         try:
             for n in range(n_steps):
                 t = t0 + n * h
+                position[0] = n
                 due = plans[n % period] if n < tail else self._due(n % period, n_steps - n)
-                for component, set_inputs, step, get_outputs, inputs, outputs, step_size in due:
+                for index, component, set_inputs, step, get_outputs, inputs, outputs, step_size in due:
+                    position[1] = index
                     set_inputs(values[inputs])
                     step(t, step_size)
                     if not jacobi:
                         values[outputs] = get_outputs()
                 if jacobi:
-                    for component, _, _, get_outputs, _, outputs, _ in due:
+                    for index, component, _, _, get_outputs, _, outputs, _ in due:
+                        position[1] = index
                         values[outputs] = get_outputs()
                 if not math.isfinite(values.dot(ones)):  # one reduction finds any NaN or inf signal
                     bad = self._non_finite_signal(values)
@@ -266,7 +297,7 @@ class Master:
                         raise FloatingPointError(f"{bad} = {values[self._slots[bad]]} is not finite")
                 stop = any(sign * values[slot] >= level for slot, sign, level in stops) if stops else False
                 if (n + 1) % record_every == 0 or n + 1 == n_steps or stop:
-                    recording[row], recorded_steps[row] = values[record_index], n + 1
+                    samples[row], recorded_steps[row] = values[record_index], n + 1
                     row += 1
                 if stop:
                     break
@@ -292,9 +323,10 @@ class Master:
         """
         h = self.step_size
         return [
-            (c, c.set_inputs, c.step, c.get_outputs, inputs, outputs,
+            (index, c, c.set_inputs, c.step, c.get_outputs, inputs, outputs,
              h * (every if steps_left is None else min(every, steps_left)))
-            for c, inputs, outputs, every in zip(self.order, self._input_index, self._output_index, self._every)
+            for index, (c, inputs, outputs, every) in enumerate(zip(self.order, self._input_index,
+                                                                   self._output_index, self._every))
             if phase % every == 0
         ]
 
@@ -325,6 +357,13 @@ class Master:
                 f"which is not an integer multiple of the step size {self.step_size} s"
             )
         return every
+
+
+def recorded_result(recording: Recording, rows: int, layout: Mapping[str, Any], complete: bool) -> Result:
+    """The first ``rows`` rows of ``recording`` as a result, laid out as ``layout`` says."""
+    frame = pd.DataFrame(np.array(recording.values[:rows]), columns=layout["columns"])
+    frame.insert(0, "time", layout["start_time"] + np.array(recording.steps[:rows]) * layout["step_size"])
+    return Result(frame, dict(layout["units"]), {**layout["metadata"], "complete": complete})
 
 
 class _Failure(Exception):

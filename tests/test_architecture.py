@@ -18,11 +18,11 @@ PACKAGE = Path(__file__).resolve().parents[1] / "orchestrator"
 #: bottom first; a module may import from its own layer and the ones below (docs/architecture.md)
 LAYERS = (
     ("orchestrator", "units", "names", "atomic", "tables"),
-    ("component", "results", "cycles", "vehicles", "metrics"),
+    ("component", "results", "cycles", "vehicles", "metrics", "outputs"),
     ("export", "config", "fmi"),
     ("system",),
     ("master",),
-    ("experiment",),
+    ("experiment", "contained"),
     ("schedules",),
     ("control", "reference_plant", "autotrans_log", "blocks", "plots"),
     ("run",),

@@ -101,10 +101,12 @@ def test_a_failure_mid_run_writes_the_partial_result_marked_incomplete(tmp_path,
                  "--out", str(out)]) == 2
     error = capsys.readouterr().err
     assert "component 'vehicle' failed in the step from t = 0.04 s" in error and "speed" in error
-    assert f"the result up to then is in {out}, marked incomplete" in error
-    partial = pd.read_csv(out)
+    partial_csv = tmp_path / "result.partial.csv"
+    assert f"partial result in {partial_csv} (marked incomplete); {out} is unchanged" in error
+    assert not out.exists()
+    partial = pd.read_csv(partial_csv)
     assert list(partial["time"]) == pytest.approx([0.0, 0.01, 0.02, 0.03, 0.04])
-    assert json.loads((tmp_path / "result.meta.json").read_text())["metadata"]["complete"] is False
+    assert json.loads((tmp_path / "result.partial.meta.json").read_text())["metadata"]["complete"] is False
 
 
 SSD = """<?xml version="1.0" encoding="UTF-8"?>

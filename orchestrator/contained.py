@@ -1,0 +1,256 @@
+"""A run in a child process, so that an FMU that crashes, exits or hangs costs only that run.
+
+``run_contained(task, *args)`` forks a child that runs ``task(*args)`` and sends its value (or
+its exception) back. In the child every master records into files of a private temporary
+folder (``numpy.memmap``), and writes there the macro step and the component it is calling;
+``faulthandler`` writes the Python stack of a crash beside them; its warnings are raised again in
+the parent. When the child dies before
+answering, or one call takes longer than ``call_timeout_s``, the parent reads those files and
+raises ``SimulationError`` naming the component, its FMU file, the FMI call and the simulation
+time, with the result recorded up to the last complete macro step. Ctrl-C and SIGTERM stop the
+child cleanly (its FMUs terminated) and raise ``RunInterrupted`` with the result up to then.
+The temporary folder, with the FMUs' extracted files, is removed in every case.
+"""
+
+from __future__ import annotations
+
+import faulthandler
+import multiprocessing
+import os
+import re
+import shutil
+import signal
+import sys
+import tempfile
+import threading
+import time as clock
+import traceback
+import warnings
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+
+from orchestrator import experiment
+from orchestrator.master import Recording, SimulationError, recorded_result
+
+T = TypeVar("T")
+#: how long a stopped child may take to terminate its FMUs before it is killed (s)
+GRACE_S = 5.0
+POLL_S = 0.05
+#: the FmuSlave method a crash happened in -> the FMI call it was making
+CALLS = {"initialize": "instantiation or initialisation", "set_inputs": "{p}Set*", "step": "{p}DoStep",
+         "get_outputs": "{p}Get*", "terminate": "{p}Terminate"}
+
+
+class RunInterrupted(SimulationError):
+    """Ctrl-C or SIGTERM stopped the run; ``signal_number`` says which."""
+
+    def __init__(self, message: str, component: str, time: float, partial_result, signal_number: int):
+        super().__init__(message, component, time, partial_result)
+        self.signal_number = signal_number
+
+    def __reduce__(self):
+        return type(self), (str(self), self.component, self.time, self.partial_result, self.signal_number)
+
+
+def run_contained(task: Callable[..., T], *args: Any, call_timeout_s: float | None = None) -> T:
+    """``task(*args)`` in a child process; its value, or its exception raised here."""
+    folder = Path(tempfile.mkdtemp(prefix="driveline-run-"))
+    receiver, sender = multiprocessing.Pipe(duplex=False)
+    child = multiprocessing.get_context("fork").Process(target=_child, args=(task, args, folder, sender))
+    watch = _Watch(folder, call_timeout_s)
+    try:
+        with _signals_raise_interrupt():
+            child.start()
+            sender.close()
+            return watch.until_answered(child, receiver)
+    finally:
+        if child.is_alive():
+            child.kill()
+            child.join()
+        receiver.close()
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+class _Watch:
+    """The parent's side: the child's recordings, its answer, its death or its silence."""
+
+    def __init__(self, folder: Path, call_timeout_s: float | None):
+        self.folder, self.call_timeout_s = folder, call_timeout_s
+        self.layout: Mapping[str, Any] | None = None
+        self.recording: Recording | None = None
+
+    def until_answered(self, child, receiver) -> Any:
+        position, since = None, clock.monotonic()
+        try:
+            while True:
+                if receiver.poll(POLL_S):
+                    try:
+                        message = receiver.recv()
+                    except EOFError:  # the child closed its end by dying
+                        child.join()
+                        raise self.crash(child.exitcode) from None
+                    if message[0] == "recording":
+                        self.attach(*message[1:])
+                        continue
+                    child.join()
+                    for warning, category in message[2]:  # warned in the child, heard here
+                        warnings.warn(warning, category, stacklevel=2)
+                    if message[0] == "raised":
+                        raise message[1]
+                    return message[1]
+                if not child.is_alive():
+                    raise self.crash(child.exitcode)
+                if self.call_timeout_s is not None and self.recording is not None:
+                    now_at = tuple(self.recording.position)
+                    if now_at != position:
+                        position, since = now_at, clock.monotonic()
+                    elif clock.monotonic() - since > self.call_timeout_s:
+                        raise self.hang(child)
+        except KeyboardInterrupt as interrupt:
+            raise self.stop(child, getattr(interrupt, "signal_number", signal.SIGINT)) from None
+
+    def attach(self, index: int, layout: Mapping[str, Any]) -> None:
+        self.layout = layout
+        self.recording = _open(self.folder, index, len(layout["columns"]), mode="r")
+
+    def where(self) -> tuple[str, float, str, int]:
+        """Component, time (s), its FMU file and the rows complete, from the child's last report."""
+        step, index = (int(v) for v in self.recording.position)
+        component = self.layout["order"][index]
+        time = self.layout["start_time"] + max(step, 0) * self.layout["step_size"]
+        fmu = self.layout["metadata"].get("fmus", {}).get(component, {})
+        return component, time, fmu.get("path", ""), int(np.count_nonzero(np.asarray(self.recording.steps) >= 0))
+
+    def crash(self, exitcode: int | None) -> SimulationError:
+        if self.recording is None:
+            return SimulationError(f"the simulation process ended ({_ending(exitcode)}) before its first macro step"
+                                   f"{_stack_note(self.folder)}", "", 0.0, None)
+        component, time, path, rows = self.where()
+        call = _call(self.folder, self.layout["metadata"].get("fmus", {}).get(component, {}))
+        in_fmu = f" in FMU {path}" if path else ""
+        return SimulationError(
+            f"component {component!r}{in_fmu} crashed the simulation process ({_ending(exitcode)}) in {call} at "
+            f"t = {time:g} s", component, time, recorded_result(self.recording, rows, self.layout, False))
+
+    def hang(self, child) -> SimulationError:
+        os.kill(child.pid, signal.SIGUSR1)  # faulthandler writes the child's stack
+        clock.sleep(0.2)
+        child.kill()
+        child.join()
+        component, time, path, rows = self.where()
+        call = _call(self.folder, self.layout["metadata"].get("fmus", {}).get(component, {}))
+        in_fmu = f" in FMU {path}" if path else ""
+        return SimulationError(
+            f"component {component!r}{in_fmu} did not return from {call} at t = {time:g} s within "
+            f"{self.call_timeout_s:g} s; the run was stopped", component, time,
+            recorded_result(self.recording, rows, self.layout, False))
+
+    def stop(self, child, signal_number: int) -> RunInterrupted:
+        if child.is_alive():
+            os.kill(child.pid, signal_number)
+            child.join(GRACE_S)
+            if child.is_alive():  # stuck in C code: no Python handler runs there
+                child.kill()
+                child.join()
+        name = signal.Signals(signal_number).name
+        if self.recording is None:
+            return RunInterrupted(f"interrupted ({name}) before the first macro step", "", 0.0, None, signal_number)
+        component, time, _, rows = self.where()
+        return RunInterrupted(f"interrupted ({name}) at t = {time:g} s", component, time,
+                              recorded_result(self.recording, rows, self.layout, False), signal_number)
+
+
+def _child(task: Callable, args: tuple, folder: Path, sender) -> None:
+    """The child: record into ``folder``, run, answer; Ctrl-C or SIGTERM unwinds it once."""
+    tempfile.tempdir = str(folder)  # the FMUs' extracted files go where the parent removes them
+    stack = open(folder / "stack.txt", "w")  # noqa: SIM115  open until the process ends
+    faulthandler.enable(stack)
+    faulthandler.register(signal.SIGUSR1, stack)
+
+    def stop_once(number, frame):
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, stop_once)
+    signal.signal(signal.SIGTERM, stop_once)
+    count = iter(range(sys.maxsize))
+
+    def recording(rows: int, columns: int, layout: Mapping[str, Any]) -> Recording:
+        index = next(count)
+        opened = _open(folder, index, columns, mode="w+", rows=rows)
+        sender.send(("recording", index, layout))
+        return opened
+
+    experiment.recording_factory = recording
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            answer = ("returned", task(*args))
+        except KeyboardInterrupt:
+            sys.exit(130)  # the parent, which stopped us, reports from the recording
+        except Exception as error:  # every error goes to the parent, which raises it as if it were its own
+            answer = ("raised", error)
+    heard = [(w.message, w.category) for w in caught]
+    try:
+        sender.send((*answer, heard))
+    except Exception:  # an answer that cannot cross (unpicklable): its text does
+        text = "".join(traceback.format_exception_only(answer[1])).strip() if answer[0] == "raised" else \
+            f"the value of {getattr(task, '__name__', task)} cannot be sent between processes"
+        sender.send(("raised", RuntimeError(text), heard))
+
+
+def _open(folder: Path, index: int, columns: int, mode: str, rows: int | None = None) -> Recording:
+    """The recording ``index`` in ``folder`` as memory-mapped arrays (created with ``rows`` in ``w+``)."""
+    steps_path = folder / f"recording-{index}.steps"
+    if rows is None:
+        rows = steps_path.stat().st_size // 8
+    steps = np.memmap(steps_path, dtype=np.int64, mode=mode, shape=(rows,))
+    if mode == "w+":
+        steps[:] = -1
+    values = np.memmap(folder / f"recording-{index}.values", dtype=np.float64, mode=mode, shape=(rows, max(columns, 1)))
+    position = np.memmap(folder / f"recording-{index}.position", dtype=np.int64, mode=mode, shape=(2,))
+    return Recording(values[:, :columns], steps, position)
+
+
+def _ending(exitcode: int | None) -> str:
+    if exitcode is not None and exitcode < 0:
+        return f"signal {signal.Signals(-exitcode).name}"
+    return f"exit status {exitcode}" + (", an exit() inside the model" if exitcode == 0 else "")
+
+
+def _call(folder: Path, fmu: Mapping[str, str]) -> str:
+    """The FMI call the crashed stack was in, from faulthandler's dump (innermost FmuSlave method)."""
+    prefix = "fmi3" if str(fmu.get("fmi_version", "2")).startswith("3") else "fmi2"
+    stack = (folder / "stack.txt").read_text(errors="replace") if (folder / "stack.txt").exists() else ""
+    methods = re.findall(r'fmi[/\\]slave\.py", line \d+ in (\w+)', stack)
+    return next((CALLS[m].format(p=prefix) for m in methods if m in CALLS), "an FMI call")
+
+
+def _stack_note(folder: Path) -> str:
+    stack = (folder / "stack.txt").read_text(errors="replace").strip() if (folder / "stack.txt").exists() else ""
+    return f"; its last Python stack:\n{stack}" if stack else ""
+
+
+class _signals_raise_interrupt:
+    """While a contained run lasts, SIGTERM in the parent raises ``KeyboardInterrupt`` as Ctrl-C does."""
+
+    def __enter__(self):
+        self.previous = None
+        if threading.current_thread() is threading.main_thread():
+            self.previous = signal.signal(signal.SIGTERM, terminate_as_interrupt)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.previous is not None:
+            signal.signal(signal.SIGTERM, self.previous)
+
+
+def terminate_as_interrupt(number: int, frame) -> None:
+    """A signal handler: SIGTERM raises ``KeyboardInterrupt`` (with ``signal_number``), so runs stop cleanly."""
+    interrupt = KeyboardInterrupt()
+    interrupt.signal_number = number
+    raise interrupt
