@@ -339,6 +339,7 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--system", metavar="FILE.toml", help="run this system file (components, connections; "
                      "docs/swapping.md) instead of the built-in car; metrics when it has the car's signals")
     run.add_argument("--stop", type=float, help="with --system: stop time (s; default: the end of its drive cycle)")
+    run.add_argument("--strict", action="store_true", help="an FMU's warning fails the run like an error")
     run.add_argument("--fmu-timeout", type=float, metavar="SECONDS",
                      help="stop the run when one FMU call takes longer than this (default: no limit)")
     run.set_defaults(handler=command_run)
@@ -456,6 +457,7 @@ def parser() -> argparse.ArgumentParser:
     simulate.add_argument("--step", type=float, help="macro step (s); default: the FMU's fixedInternalStepSize, "
                           "else its default step size (SSP: the smallest of its FMUs'), else 1/500 of the run")
     simulate.add_argument("--out", metavar="CSV", help="result file (default: <model>_out.csv in the current folder)")
+    simulate.add_argument("--strict", action="store_true", help="an FMU's warning fails the run like an error")
     simulate.add_argument("--fmu-timeout", type=float, metavar="SECONDS",
                           help="stop the run when one FMU call takes longer than this (default: no limit)")
     simulate.set_defaults(handler=command_simulate)
@@ -479,7 +481,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     warnings.formatwarning = lambda message, *_: f"driveline {args.command}: warning: {message}\n"
     from orchestrator.contained import terminate_as_interrupt
+    from orchestrator.fmi import FmuSlave
 
+    FmuSlave.strict = getattr(args, "strict", False)
     previous = signal.signal(signal.SIGTERM, terminate_as_interrupt)
     try:
         return args.handler(args)

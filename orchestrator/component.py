@@ -41,6 +41,10 @@ class Port:
         return float(value)
 
 
+class ComponentWarning(UserWarning):
+    """A component reported something during a run (an FMU's logged warning), said once at the end."""
+
+
 class Component(ABC):
     """A block the master steps.
 
@@ -86,6 +90,10 @@ class Component(ABC):
     def identity(self) -> dict[str, str] | None:
         """What says which implementation ran (an FMU's file, checksum, GUID); ``None`` for Python blocks."""
         return None
+
+    def messages(self) -> list[dict]:
+        """What the component reported during the run (an FMU's log: status, text, count, first time)."""
+        return []
 
     def input_names(self) -> list[str]:
         return [port.name for port in self.inputs]

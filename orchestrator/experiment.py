@@ -10,10 +10,12 @@ components whose signals go by their port names alone (``Component.prefixed``).
 from __future__ import annotations
 
 import time as clock
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from orchestrator.component import ComponentWarning
 from orchestrator.master import Master, Recording, RecordingFactory, SimulationError, StopCondition
 from orchestrator.results import Result
 from orchestrator.system import System
@@ -73,7 +75,19 @@ def run_experiment(system: System, experiment: Experiment, metadata: Mapping[str
         error.partial_result = names.outer(error.partial_result)
         raise
     result.metadata["wall_time_s"] = clock.perf_counter() - started
+    result.metadata["messages"] = _heard(system)
     return names.outer(result)
+
+
+def _heard(system: System) -> dict[str, list[dict]]:
+    """Every component's messages, each said once as a ``ComponentWarning`` with its count and first time."""
+    heard = {name: messages for name, c in system.components.items() if (messages := c.messages())}
+    for name, messages in heard.items():
+        for m in messages:
+            times = f"{m['count']} times from" if m["count"] > 1 else "at"
+            warnings.warn(f"component {name!r}: [{m['status']}] {m['text'] or '(no text)'} ({times} "
+                          f"t = {m['first_time_s']:g} s)", ComponentWarning, stacklevel=3)
+    return heard
 
 
 class _SignalNames:

@@ -236,6 +236,9 @@ class MappedFmu(Component):
     def identity(self) -> dict[str, str]:
         return self._slave.identity()
 
+    def messages(self) -> list[dict]:
+        return self._slave.messages()
+
 
 def mapped_fmu(name: str, path: str | Path, parameters: Mapping[str, float] | None, ports: Mapping[str, str],
                units: Mapping[str, str] | None = None, replaces: str | Path | None = None,

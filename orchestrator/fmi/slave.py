@@ -176,7 +176,14 @@ class FmuSlave(Component):
     numbers: a String parameter or input is set once, by ``parameters`` (an input is then held
     at that value, else at its start value); String outputs are left out, named in one
     ``FmuWarning``.
+
+    Everything the FMU logs, and every Warning status it returns, goes into a log book: each
+    distinct message once, with a count and the time it first appeared (``messages``). With
+    ``FmuSlave.strict`` (``driveline --strict``) a warning fails the run like an error.
     """
+
+    #: warnings fail the run (for every FMU slave of the process)
+    strict = False
 
     def __init__(self, name: str, path: str | Path, parameters: Mapping[str, float | str] | None = None,
                  sample_time: float | None = None):
@@ -214,6 +221,9 @@ class FmuSlave(Component):
         self._fmu: FMU2Slave | FMU3Slave | None = None
         self._folder: Path | None = None
         self._messages: list[str] = []
+        self._heard: dict[tuple[str, str], list] = {}  # (status, text) -> [count, first time (s)]
+        self._alarm = False  # a warning logged while strict
+        self._time = 0.0
 
     def _binding_for(self, description) -> type[_Fmi2]:
         version = "3.0" if description.fmiVersion.startswith("3.") else description.fmiVersion
@@ -312,8 +322,20 @@ class FmuSlave(Component):
 
     def _log(self, status: int, message: bytes | None) -> None:
         text = message.decode("utf-8", "replace") if message else ""
-        self._messages.append(f"[{STATUS[status] if 0 <= status < len(STATUS) else status}] {text}")
+        label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
+        self._messages.append(f"[{label}] {text}")
         del self._messages[:-20]
+        self._hear(label, text)
+        self._alarm = self._alarm or (self.strict and status == 1)
+
+    def _hear(self, label: str, text: str) -> None:
+        entry = self._heard.setdefault((label, text), [0, self._time])
+        entry[0] += 1
+
+    def messages(self) -> list[dict]:
+        """Each distinct message the FMU logged or status it warned with: status, text, count, first time (s)."""
+        return [{"status": label, "text": text, "count": count, "first_time_s": first}
+                for (label, text), (count, first) in self._heard.items()]
 
     def _checked(self, what: str, call) -> None:
         try:
@@ -348,7 +370,7 @@ class FmuSlave(Component):
 
     def terminate(self) -> None:
         fmu, self._fmu = self._fmu, None
-        if fmu is not None:
+        if fmu is not None and fmu.component:  # no instance (instantiation failed): nothing to end or free
             try:
                 fmu.terminate()
             except Exception:
@@ -364,26 +386,33 @@ class FmuSlave(Component):
         for call, buffer in self._setters:
             buffer.values[:buffer.count] = values if buffer.whole else values[buffer.positions]
             status = call()
-            if status > 1:
-                self._fail("setting inputs", status)
+            if status or self._alarm:
+                self._status("setting inputs", status)
 
     def step(self, time: float, step_size: float) -> None:
+        self._time = time
         status = self._step(time, step_size)
-        if status > 1:
-            self._fail(f"doStep at t = {time:g} s", status)
+        if status or self._alarm:
+            self._status(f"doStep at t = {time:g} s", status)
 
     def get_outputs(self) -> np.ndarray:
         y = self._y
         for call, buffer in self._getters:
             status = call()
-            if status > 1:
-                self._fail("getting outputs", status)
+            if status or self._alarm:
+                self._status("getting outputs", status)
             if buffer.whole:
                 y = buffer.values
             else:
                 y[buffer.positions] = buffer.values[:buffer.count]
         return y
 
-    def _fail(self, what: str, status: int) -> None:
-        raise FmuError(f"component {self.name!r} ({self.path.name}): {what} returned "
-                       f"{STATUS[status] if status < len(STATUS) else status}: {self._last_message()}")
+    def _status(self, what: str, status: int) -> None:
+        """A call returned other than OK, or logged a warning while strict: hear it, or fail."""
+        if status == 1:
+            self._hear("Warning", f"{what.split(' at t')[0]} returned Warning")
+        if status > 1 or self.strict:
+            reason = self._last_message() or "(the FMU logged no reason)"
+            outcome = (f"returned {STATUS[status] if status < len(STATUS) else status}" if status > 1 else
+                       "warned, and warnings are errors with --strict")
+            raise FmuError(f"component {self.name!r} ({self.path.name}): {what} {outcome}: {reason}")
