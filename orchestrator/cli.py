@@ -220,12 +220,12 @@ def command_optimal(args: argparse.Namespace) -> int:
     schedules = {name: schedule_for(vehicle, name) for name in SCHEDULES}
     if args.optimised:
         schedules["optimised"] = load_schedule(args.optimised)
-    summaries = {}
+    summaries, figures = {}, {}
     for name in cycles:
         cycle = load_cycle(name)
         summary, gears, bound = optimal_study(vehicle, cycle, options, schedules)
         written = write_study(summary, gears, bound, Path(args.out) / cycle.name if len(cycles) > 1 else args.out)
-        summaries[name] = summary
+        summaries[name], figures[name] = summary, written[-1]
         lacking = summary["lacking_torque"]
         print(f"fuel-optimal gears on {name}, {args.vehicle} car, converter {args.converter}")
         print(f"  bound (DP model)  {summary['fuel_g']:7.2f} g  {summary['fuel_economy_km_per_l']:6.3f} km/l  "
@@ -243,7 +243,7 @@ def command_optimal(args: argparse.Namespace) -> int:
         command = " ".join(["driveline optimal", "--cycle", args.cycle]
                            + (["--optimised", args.optimised] if args.optimised else [])
                            + ["--out", args.out, "--docs", args.docs])
-        print(f"wrote {write_optimal_page(summaries, args.docs, command)}")
+        print("wrote " + ", ".join(str(path) for path in write_optimal_page(summaries, figures, args.docs, command)))
     return 0
 
 

@@ -153,8 +153,13 @@ def test_gear_table_drives_its_gears():
 def test_optimal_command_writes_the_bound_the_driven_optimum_and_the_schedules(tmp_path, capsys):
     cycle = tmp_path / "short.csv"
     cycle.write_text("time_s,speed_kmh\n0,0\n3,0\n10,25\n16,25\n22,0\n26,0\n")
-    assert main(["optimal", "--cycle", str(cycle), "--out", str(tmp_path / "out")]) == 0
+    assert main(["optimal", "--cycle", str(cycle), "--out", str(tmp_path / "out"), "--docs", str(tmp_path / "docs")]) == 0
     summary = json.loads((tmp_path / "out" / "optimal.json").read_text())
+    page = (tmp_path / "docs" / "optimal.md").read_text()
+    economy = summary["schedules"]["economy"]
+    assert (f"| {cycle} | {summary['fuel_economy_km_per_l']:.3f} ({summary['fuel_g']:.1f} g) | "
+            f"{summary['forward_fuel_economy_km_per_l']:.3f}") in page
+    assert f"{economy['forward_fuel_economy_km_per_l']:.3f}; {economy['gap_pct']:+.2f} %" in page
     litres = summary["fuel_g"] / 1e3 / PAPER.fuel_density_kg_per_l
     assert summary["fuel_economy_km_per_l"] == pytest.approx(summary["distance_m"] / 1e3 / litres)
     for name in ("dynamic", "economy"):

@@ -100,6 +100,10 @@ is {dyn['fuel_g'] - eco['fuel_g']:.2f} g of {dyn['fuel_g']:.1f} g. The three-par
 drives the same gears as the plain one: over the acceleration grid 0..1 m/s2 its lines move by at
 most about 1 km/h at the pedals used (acceleration grid in `docs/design.md`).
 
+How much any gear choice could save on this car, and how far each schedule is from it: the
+fuel-optimal gear sequence by dynamic programming, and a schedule tuned toward it, in
+[optimal.md](optimal.md) (`driveline optimal`, `driveline design --method optimal`).
+
 ## Gaps to the paper, explained
 
 **Drive cycle.** Our ECE-15 is the UNECE R83 urban cycle as tabulated in

@@ -18,6 +18,7 @@ import numpy as np
 from orchestrator.atomic import write_text
 from orchestrator.config import CONVERTER_MODES, OptimalOptions
 from orchestrator.cycles import DriveCycle
+from orchestrator.metrics import Metrics
 from orchestrator.optimal.dp import GearSequence, optimal_gears, sequence_cost
 from orchestrator.optimal.gear_table import GearTable
 from orchestrator.optimal.model import BackwardCar, StageCosts, Trace
@@ -114,7 +115,8 @@ def optimal_study(vehicle: VehicleSpec, cycle: DriveCycle, options: OptimalOptio
         "forward_shifts": driven.shifts, "forward_hunting_events": driven.hunting_events,
         "forward_rms_speed_error_kmh": driven.rms_speed_error_kmh,
         "lacking_torque": bound.lacking(),
-        "converter_treatments": {mode: _treatment(vehicle, cycle, options, mode) for mode in CONVERTER_MODES},
+        "converter_treatments": {mode: _treatment(vehicle, cycle, options, mode, (bound, driven) if mode == options.converter
+                                                  else None) for mode in CONVERTER_MODES},
         "schedules": {},
     }
     gears = {"optimal": bound.gears}
@@ -146,11 +148,15 @@ def forward_fuel_g(run: RunOutput) -> float:
     return float(run.result.signals["engine.fuelMass"].iloc[-1]) * G_PER_KG
 
 
-def _treatment(vehicle: VehicleSpec, cycle: DriveCycle, options: OptimalOptions, mode: str) -> dict:
-    """The bound with the converter treated as ``mode``, and that optimum driven through the FMUs."""
-    bound = fuel_bound(vehicle, cycle, OptimalOptions(**(vars(options) | {"converter": mode})))
+def _treatment(vehicle: VehicleSpec, cycle: DriveCycle, options: OptimalOptions, mode: str,
+               done: tuple[Bound, Metrics] | None) -> dict:
+    """The bound with the converter treated as ``mode``, and that optimum driven through the FMUs (``done``
+    if already found)."""
+    if done is None:
+        bound = fuel_bound(vehicle, cycle, OptimalOptions(**(vars(options) | {"converter": mode})))
+        done = bound, drive_gears(vehicle, cycle, bound.trace, bound.gears).metrics
+    bound, driven = done
     fuel = bound.fuel_g()
-    driven = drive_gears(vehicle, cycle, bound.trace, bound.gears).metrics
     return {"fuel_g": fuel, "fuel_economy_km_per_l": bound.economy_km_per_l(fuel, vehicle.fuel_density_kg_per_l),
             "shifts": bound.sequence.shifts, "forward_fuel_economy_km_per_l": driven.fuel_economy_km_per_l,
             "forward_hunting_events": driven.hunting_events}

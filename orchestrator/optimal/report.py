@@ -7,9 +7,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from orchestrator.atomic import write_text
+from orchestrator.atomic import atomic_write, write_text
 
 COLUMNS = ("dynamic", "economy", "optimised")
+FIGURES = "figures/optimal"  #: where the page's figures go, under the docs folder
 
 
 def how_far_table(summaries: dict[str, dict]) -> str:
@@ -40,13 +41,22 @@ def converter_table(summaries: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def write_optimal_page(summaries: dict[str, dict], docs_dir: str | Path, command: str) -> Path:
-    """Write ``optimal.md`` in ``docs_dir`` from the per-cycle summaries; ``command`` is the one that made them."""
+def write_optimal_page(summaries: dict[str, dict], figures: dict[str, Path], docs_dir: str | Path,
+                       command: str) -> list[Path]:
+    """Write ``optimal.md`` in ``docs_dir`` from the per-cycle summaries, with each cycle's gear
+    figure copied to ``figures/optimal/``; ``command`` is the one that made them."""
+    docs = Path(docs_dir)
+    copies = []
+    for cycle, figure in figures.items():
+        with atomic_write(docs / FIGURES / f"{_slug(cycle)}_gears.png") as tmp:
+            tmp.write_bytes(Path(figure).read_bytes())
+        copies.append(docs / FIGURES / f"{_slug(cycle)}_gears.png")
     first = next(iter(summaries.values()))
     options = first["options"]
     lacking = {cycle: s["lacking_torque"] for cycle, s in summaries.items()}
     text = PAGE.format(
         command=command, table=how_far_table(summaries), converters=converter_table(summaries),
+        figures="\n".join(f"![{cycle}]({FIGURES}/{_slug(cycle)}_gears.png)" for cycle in figures),
         penalty=options["shift_penalty_g"], dwell=options["min_dwell_s"], step=options["step_s"],
         shortfall=options["shortfall_penalty_g_per_nms"],
         lacking="\n".join(f"* {cycle}: no gear kept through the interval has the torque at "
@@ -54,7 +64,11 @@ def write_optimal_page(summaries: dict[str, dict], docs_dir: str | Path, command
                           f"{v['shortfall_N_m_s']:.1f} N m s in {v['intervals']} intervals"
                           + (f" (at {_times(v['times_s'])})" if v["intervals"] else "")
                           for cycle, v in lacking.items()))
-    return write_text(Path(docs_dir) / "optimal.md", text)
+    return [write_text(docs / "optimal.md", text), *copies]
+
+
+def _slug(cycle: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in cycle.lower())
 
 
 def _times(times: list[float]) -> str:
@@ -77,7 +91,12 @@ of the schedule's run over the driven optimum's (both %, positive = more fuel).
 {table}
 
 DP options: shift penalty {penalty:g} g per shift, minimum time in a gear {dwell:g} s, time
-step {step:g} s, full-load shortfall priced at {shortfall:g} g per N m s.
+step {step:g} s, full-load shortfall priced at {shortfall:g} g per N m s. The optimised
+schedule is made by `driveline design --method optimal` (tuned on ECE-15 and EUDC,
+[design.md](design.md#tuned-toward-the-fuel-bound---method-optimal)); the driven optimum is not
+a bound on the plant: the DP's model is approximate (below), so a schedule can beat it.
+
+{figures}
 
 ## The model (what the paper leaves open, and what we chose)
 
