@@ -37,7 +37,7 @@ DRIVELINE = Path(sys.executable).parent / "driveline"
 def scheduler():
     """The address of a cluster of two single-threaded worker processes, configured as docs/sweeps.md says."""
     with dask.config.set(LOCAL_CONFIG), LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                                    host="127.0.0.1", dashboard_address=None) as cluster:
+                                                    host="127.0.0.1", dashboard_address=":0") as cluster:
         yield cluster.scheduler_address
 
 

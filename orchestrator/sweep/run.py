@@ -39,7 +39,8 @@ QUIET = {"DASK_LOGGING__DISTRIBUTED": "critical"}
 CRASHED = ("the worker process died during the run: a crash (segmentation fault, abort or exit) in the native "
            "code of one of its FMUs: {fmus}")
 CONNECT_TIMEOUT_S = 10.0
-HUNG = "no result after timeout_s = {timeout:g} s (a hanging FMU?); its worker was restarted"
+HUNG = "no result after timeout_s = {timeout:g} s (a hanging FMU?)"
+RESTARTED = "; its worker was restarted"
 
 
 @dataclass
@@ -70,7 +71,7 @@ def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None, schedul
     finished = {p.task.key: table.status(p.task.key) for p in plan.runs}
     todo = [p for p in plan.runs if finished[p.task.key] is None
             or (retry_failed and finished[p.task.key] == "failed")]
-    failed_before = sum(finished[p.task.key] == "failed" for p in plan.runs if p not in todo)
+    failed_before = 0 if retry_failed else sum(status == "failed" for status in finished.values())
     print(f"sweep {sweep.path}: {len(plan.runs)} runs, {len(plan.runs) - len(todo)} finished before and skipped"
           + (f" ({failed_before} of them failed; --retry-failed reruns those)" if failed_before else ""), file=log)
     progress = _Progress(len(todo), log)
@@ -160,8 +161,9 @@ def _results(client: Client, todo: list[PlannedRun], fmus: dict[str, bytes],
                 yield planned, _outcome(future, planned, elapsed)
             elif elapsed > timeout_s:
                 del running[future]
-                _stop_hung(client, future)
-                yield planned, Outcome("failed", HUNG.format(timeout=timeout_s), {}, elapsed)
+                restarted = _stop_hung(client, future)
+                yield planned, Outcome("failed", HUNG.format(timeout=timeout_s) + (RESTARTED if restarted else ""),
+                                       {}, elapsed)
 
 
 def _outcome(future: Future, planned: PlannedRun, elapsed: float) -> Outcome:
@@ -178,12 +180,14 @@ def _outcome(future: Future, planned: PlannedRun, elapsed: float) -> Outcome:
     return Outcome("failed", one_line(error), {}, elapsed)
 
 
-def _stop_hung(client: Client, future: Future) -> None:
-    """Cancel a hung run and restart the worker stuck in it (a thread in native code cannot be stopped)."""
+def _stop_hung(client: Client, future: Future) -> bool:
+    """Cancel a hung run and restart the worker stuck in it (a thread in native code cannot be stopped otherwise);
+    whether a worker was restarted."""
     stuck = [worker for worker, keys in client.processing().items() if future.key in keys]
     future.cancel()
     if stuck:
         client.restart_workers(stuck, raise_for_error=False)
+    return bool(stuck)
 
 
 def _save(mode: str | None, folder: Path, outcome: Outcome) -> None:
