@@ -101,6 +101,7 @@ def test_crashing_hanging_and_failing_fmus_fail_their_runs_alone(tmp_path, sched
     (tmp_path / "study.toml").write_text('''
 cycles = ["short.csv"]
 timeout_s = 6
+save = "results"
 [grid]
 "fmu.engine" = ["Engine_segfault.fmu", "Engine_hang.fmu", "Engine_error.fmu", "Engine.fmu"]
 ''')
@@ -117,6 +118,9 @@ timeout_s = 6
     assert "Engine_error.fmu" in failing
     assert rows[list(METRIC_COLUMNS)].loc["Engine.fmu"].notna().all()
     assert rows[list(METRIC_COLUMNS)].drop(index="Engine.fmu").isna().all().all()
+    saved = {p.name: sorted(f.name for f in p.iterdir()) for p in (tmp_path / "out" / "runs").iterdir()}
+    assert saved == {rows.loc["Engine.fmu", "key"][:16]: ["metrics.json", "result.csv", "result.mat",
+                                                          "result.meta.json", "result.parquet"]}
     capsys.readouterr()
 
     # again: nothing to run; with --retry-failed the three failures run again (and fail again)
@@ -161,3 +165,15 @@ cycles = ["ECE-15", "short.csv"]
     assert len(after) == 6 and after["key"].is_unique and (after["status"] == "ok").all()
     kept = after.set_index("key").loc[before["key"]].reset_index()[before.columns]
     pd.testing.assert_frame_equal(kept, before)  # the finished runs were not run again
+
+
+def test_by_default_the_sweep_starts_a_quiet_local_cluster_of_its_own(tmp_path, capsys):
+    short_cycle(tmp_path)
+    (tmp_path / "study.toml").write_text('cycles = ["short.csv"]\nschedules = ["default", "dynamic"]\n')
+    assert sweep(tmp_path, "--workers", "2") == 0
+    captured = capsys.readouterr()
+    lines = captured.err.splitlines()
+    assert lines[0] == f"sweep {tmp_path / 'study.toml'}: 2 runs, 0 finished before and skipped"
+    assert [line.split(" failed")[0] for line in lines[1:]] == ["[1/2] 1 ok, 0", "[2/2] 2 ok, 0"]  # no Dask log
+    assert captured.out == f"2 ok and 0 failed of 2 runs (0 finished before); table {tmp_path / 'out' / 'runs.parquet'}\n"
+    assert "DASK_LOGGING__DISTRIBUTED" not in os.environ

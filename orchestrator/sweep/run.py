@@ -126,12 +126,13 @@ def _quiet() -> Iterator[None]:
 
 
 def _dashboard(client: Client) -> str | None:
-    """The Dask dashboard's address if the scheduler serves one (it needs bokeh there)."""
+    """The Dask dashboard's address if the scheduler serves one (without bokeh it serves a page saying so)."""
     try:
         with urllib.request.urlopen(client.dashboard_link, timeout=2) as response:
-            return client.dashboard_link if response.status == 200 else None
+            served = response.status == 200 and b"needs bokeh" not in response.read(4096)
     except (OSError, ValueError):
         return None
+    return client.dashboard_link if served else None
 
 
 def _results(client: Client, todo: list[PlannedRun], fmus: dict[str, bytes],
