@@ -20,14 +20,19 @@ def how_far_table(summaries: dict[str, dict]) -> str:
             + " | ".join(f"{name} (km/l; gap model / driven)" for name in names) + " |")
     lines = [head, "|" + "---|" * (3 + len(names))]
     for cycle, s in summaries.items():
-        cells = [f"{s['schedules'][n]['forward_fuel_economy_km_per_l']:.3f}; "
-                 f"{s['schedules'][n]['gap_pct']:+.2f} % / {s['schedules'][n]['forward_gap_pct']:+.2f} %"
-                 + (f", {s['schedules'][n]['forward_hunting_events']} hunting" if s['schedules'][n]['forward_hunting_events'] else "")
-                 for n in names]
+        cells = [_cell(s["schedules"][n]) for n in names]
         lines.append(f"| {cycle} | {s['fuel_economy_km_per_l']:.3f} ({s['fuel_g']:.1f} g) | "
                      f"{s['forward_fuel_economy_km_per_l']:.3f} ({s['forward_shifts']} shifts, "
                      f"{s['forward_hunting_events']} hunting) | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def _cell(row: dict) -> str:
+    """km/l; model gap / driven gap, and what the model says the gears lack, and hunting, if any."""
+    notes = ([f"lacks {row['model_shortfall_N_m_s']:.0f} N m s"] if row["model_shortfall_N_m_s"] > 0 else []) + (
+        [f"{row['forward_hunting_events']} hunting"] if row["forward_hunting_events"] else [])
+    return (f"{row['forward_fuel_economy_km_per_l']:.3f}; {row['gap_pct']:+.2f} % / {row['forward_gap_pct']:+.2f} %"
+            + (f" ({', '.join(notes)})" if notes else ""))
 
 
 def converter_table(summaries: dict[str, dict]) -> str:
@@ -54,7 +59,13 @@ def write_optimal_page(summaries: dict[str, dict], figures: dict[str, Path], doc
     first = next(iter(summaries.values()))
     options = first["options"]
     lacking = {cycle: s["lacking_torque"] for cycle, s in summaries.items()}
-    text = PAGE.format(
+    bias = ", ".join(f"{100 * (v['schedules']['economy']['model_fuel_g'] / v['schedules']['economy']['forward_fuel_g'] - 1):+.1f} % "
+                     f"on {cycle}" for cycle, v in summaries.items())
+    beaten = ", ".join(f"{name} on {cycle}: {row['forward_fuel_economy_km_per_l']:.3f} against "
+                       f"{v['forward_fuel_economy_km_per_l']:.3f} km/l"
+                       for cycle, v in summaries.items() for name, row in v["schedules"].items()
+                       if row["forward_gap_pct"] < 0) or "none here"
+    text = PAGE.format(bias=f"({bias}) against", beaten=beaten,
         command=command, table=how_far_table(summaries), converters=converter_table(summaries),
         figures="\n".join(f"![{cycle}]({FIGURES}/{_slug(cycle)}_gears.png)" for cycle in figures),
         penalty=options["shift_penalty_g"], dwell=options["min_dwell_s"], step=options["step_s"],
@@ -86,7 +97,11 @@ quasi-static model of the car (`orchestrator/optimal/model.py`, `dp.py`); the **
 optimum**, that sequence given to the closed loop as a gear time table (the PID driver, the plant
 FMUs); and the schedules driven in closed loop. "gap model" is the schedule's closed-loop gear
 sequence evaluated in the DP model against the bound; "gap driven" is the fuel per distance
-of the schedule's run over the driven optimum's (both %, positive = more fuel).
+of the schedule's run over the driven optimum's (both %, positive = more fuel). "lacks" is the
+torque (N m s) the model says the schedule's gears do not have, over the intervals where the
+engine would need more than full load to follow the trace in that gear: the plant lags there
+instead, and in the model those gears burn less than following the trace would, so a schedule's
+model gap can come out below zero. The DP itself pays {shortfall:g} g per N m s lacking.
 
 {table}
 
@@ -123,17 +138,21 @@ sources in `docs/model.md`). Units SI inside; fuel in g and km/l at the edges.
 
 {converters}
 
-  Locked, the model has no slip losses and its bound is far below anything the car can drive;
-  its optimum, driven through the slipping plant, is about as good as the slipping one.
+  Locked, the model has no slip losses and its bound is far below anything the car can drive
+  (the plant's converter always slips); its optimum, driven through the plant, is no worse than
+  the slipping model's, on some cycles better: the slipping model's errors (below) cost more than
+  ignoring the slip.
 * **Engine inertia through the transition cost.** J_e + J_p turns at engine speed; the torque
   to change it, (J_e + J_p)(omega_k - omega_(k-1)) / dt, depends on the gear of this interval
   and of the one before, so the stage cost is a (previous gear, gear) matrix per interval.
   Before the first interval the engine idles. Energy released by slowing the engine offsets the
   load of the same interval; what exceeds it is lost to the brakes. The plant instead carries
   the flywheel's energy into the next seconds (with J_e = 2.7 kg m2 the engine slows over 3-4 s
-  after a ramp, fuel cut, while the car cruises). This is the model's main bias: on ECE-15 it
-  puts the schedules' fuel about 7 % above their closed-loop fuel (the table's "model" against
-  "driven" columns).
+  after a ramp, fuel cut, while the car cruises; and in a slow-down the flywheel keeps the engine
+  above idle, fuel cut, where the quasi-static engine drops to idle and is fuelled by the
+  governor). This is the model's main bias: it puts the economy schedule's fuel {bias} its
+  closed-loop fuel. So the bound is a bound in the model, not on the plant, and a schedule
+  tuned on the plant can beat the driven optimum ({beaten}).
 * **Idle governor and fuel cut, as the Engine model.** The engine never turns below idle (800
   rpm; the governor holds it, the converter then passes more than asked and the brakes take the
   rest). With the torque asked at or below the closed-throttle torque and the engine above idle,
