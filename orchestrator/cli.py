@@ -53,10 +53,9 @@ def command_run(args: argparse.Namespace) -> int:
     from orchestrator.outputs import check_target, staged_folder
     from orchestrator.run import run_cycle, run_system_file
 
-    if args.system and (args.fmu or args.inputs or args.reference):
-        raise ValueError("--system runs the system file as written; --fmu, --inputs and --reference do not "
-                         "apply (edit the file)")
-    config = RunConfig(vehicle=args.vehicle, cycle=args.cycle, schedule=args.schedule, step_size=args.step,
+    _refuse_options_that_do_not_apply(args)
+    config = RunConfig(vehicle=args.vehicle, cycle=args.cycle or RunConfig.cycle, schedule=args.schedule,
+                       step_size=args.step,
                        algorithm=args.algorithm, fmus=_parse_fmu_overrides(args.fmu), inputs=args.inputs,
                        reference=args.reference)
     out_dir = check_target(args.out)
@@ -118,7 +117,7 @@ def command_validate(args: argparse.Namespace) -> int:
     signal_map = read_signal_map(args.signals) if args.signals else None
     tolerance = Tolerance(args.abs_tol, args.rel_tol, args.time_tol)
     hold = [name.strip() for name in args.hold.split(",") if name.strip()] if args.hold else ()
-    comparison = compare_files(args.result, args.baseline, tolerance, signal_map, hold)
+    comparison = compare_files(args.result, args.baseline, tolerance, signal_map, hold, args.allow_partial)
     print(f"{args.result} against baseline {args.baseline}")
     print(comparison_table(comparison))
     if args.plot:
@@ -139,14 +138,15 @@ def command_design(args: argparse.Namespace) -> int:
     if args.method == TUNED_METHOD:
         return _design_tuned(args)
     from orchestrator.schedules import write_schedule
+    from orchestrator.outputs import check_target
     from orchestrator.schedules.design import design_schedule, upshift_table
     from orchestrator.schedules.plots import plot_schedule
     from orchestrator.vehicles import load_vehicle
 
     options = DesignOptions(args.method, args.pedal_step, args.buffer, args.downshift, args.three_parameter,
                             args.engine_fmu)
+    out = check_target(args.out, kind="file")
     design = design_schedule(load_vehicle(args.vehicle), options)
-    out = Path(args.out)
     write_schedule(design.schedule, out)
     plot = plot_schedule(design.schedule, out.with_suffix(".png"))
     print(f"{args.method} schedule for {args.vehicle}: {upshift_table(design)}")
@@ -266,6 +266,22 @@ def command_sweep(args: argparse.Namespace) -> int:
     return summary.exit_status
 
 
+def _refuse_options_that_do_not_apply(args: argparse.Namespace) -> None:
+    """One line for an option the chosen kind of run would ignore."""
+    given = {"--fmu": bool(args.fmu), "--inputs": args.inputs is not None, "--reference": args.reference,
+             "--cycle": args.cycle is not None, "--stop": args.stop is not None}
+    conflicts = [("--system", args.system is not None, ("--fmu", "--inputs", "--reference", "--cycle"),
+                  "runs the system file as written (edit the file)"),
+                 ("--inputs", args.inputs is not None, ("--cycle",), "plays the manoeuvre open loop, without a cycle"),
+                 ("--reference", args.reference, ("--fmu",), "uses the monolithic reference plant, not FMUs")]
+    for mode, chosen, refused, why in conflicts:
+        clash = [option for option in refused if chosen and given[option]]
+        if clash:
+            raise ValueError(f"{mode} {why}; {', '.join(clash)} does not apply")
+    if given["--stop"] and args.system is None:
+        raise ValueError("--stop applies to --system runs only; a cycle run lasts its cycle")
+
+
 def _partial_written(error: SimulationError, target: Path, kind: str = "folder") -> SimulationError:
     """``error``, saying where the result recorded until it (``complete = false``) was written, beside ``target``."""
     from orchestrator.outputs import write_partial
@@ -320,8 +336,8 @@ def parser() -> argparse.ArgumentParser:
     commands = main.add_subparsers(dest="command", required=True)
 
     run = commands.add_parser("run", help="drive a cycle with the car in co-simulation")
-    run.add_argument("--cycle", default=RunConfig.cycle, help=f"cycle name ({', '.join(CYCLE_NAMES)}) or CSV file "
-                     "with columns time_s,speed_kmh")
+    run.add_argument("--cycle", help=f"cycle name ({', '.join(CYCLE_NAMES)}) or CSV file with columns "
+                     f"time_s,speed_kmh (default {RunConfig.cycle})")
     run.add_argument("--vehicle", default=RunConfig.vehicle, help="vehicle name or TOML file")
     run.add_argument("--schedule", default=RunConfig.schedule, help="shift schedule: default (the vehicle's own), "
                      "a built-in name, a TOML file, or dynamic/economy/economy_3p (designed now)")
@@ -373,6 +389,8 @@ def parser() -> argparse.ArgumentParser:
                           "held between samples (zero-order hold, for discrete signals like the gear) instead "
                           "of interpolated linearly")
     validate.add_argument("--plot", metavar="DIR", help="write one overlay plot per signal into DIR")
+    validate.add_argument("--allow-partial", action="store_true", help="compare an incomplete result, or one "
+                          "shorter than the baseline, on the common time range instead of failing it")
     validate.set_defaults(handler=command_validate)
 
     chart = commands.add_parser("chart", help="print the shift controller's state machine (Mermaid)")

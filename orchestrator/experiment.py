@@ -9,6 +9,7 @@ components whose signals go by their port names alone (``Component.prefixed``).
 
 from __future__ import annotations
 
+import math
 import time as clock
 import warnings
 from collections.abc import Mapping, Sequence
@@ -20,6 +21,8 @@ from orchestrator.master import Master, Recording, RecordingFactory, SimulationE
 from orchestrator.results import Result
 from orchestrator.system import System
 
+#: how far (relative) a run may be from a whole number of macro steps: floating-point noise only
+STEP_TOLERANCE = 1e-6
 #: where masters record; a contained run's child process records into files its parent can read
 recording_factory: RecordingFactory = Recording.in_memory
 
@@ -28,7 +31,7 @@ recording_factory: RecordingFactory = Recording.in_memory
 class Experiment:
     """How to run a system: from ``start_time`` to ``stop_time`` (s) with macro step ``step_size`` (s).
 
-    ``stop_time`` is moved to the nearest multiple of ``step_size`` after the start. ``record``
+    The run must be a whole number of macro steps (up to rounding noise, ``STEP_TOLERANCE``). ``record``
     names the signals to keep (default: every output); ``stop_when`` ends the run early, at the
     first macro step after which any condition holds. ``progress``: ``None`` shows a bar only
     when stderr is a terminal.
@@ -43,9 +46,20 @@ class Experiment:
     stop_when: Sequence[StopCondition] = ()
     progress: bool | None = None
 
+    def __post_init__(self) -> None:
+        h, start, stop = self.step_size, self.start_time, self.stop_time
+        if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
+            raise ValueError(f"the macro step must be a positive, finite number of seconds, not {h!r}")
+        if not (math.isfinite(start) and math.isfinite(stop) and stop > start):
+            raise ValueError(f"the stop time {stop!r} s must be a finite time after the start time {start!r} s")
+        steps = (stop - start) / h
+        if abs(steps - round(steps)) > STEP_TOLERANCE * max(1.0, steps):
+            raise ValueError(f"the run from {start:g} to {stop:g} s is {steps:.6g} macro steps of {h:g} s, not a whole "
+                             f"number; choose a step that divides {stop - start:g} s")
+
     @property
     def aligned_stop_time(self) -> float:
-        """``stop_time`` moved to the nearest whole number of macro steps after ``start_time``."""
+        """``stop_time`` on the grid of whole macro steps after ``start_time`` (past rounding noise)."""
         steps = round((self.stop_time - self.start_time) / self.step_size)
         return self.start_time + steps * self.step_size
 

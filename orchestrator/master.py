@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import os
 import sys
 import time as clock
 from collections.abc import Callable, Mapping, Sequence
@@ -206,6 +207,7 @@ class Master:
             **(metadata or {}),
         }
         capacity = len(range(0, n_steps + 1, self.record_every)) + (n_steps % self.record_every != 0)
+        _check_memory(capacity, len(self.recorded) + 1)
         layout = {"columns": self.recorded, "units": {"time": "s", **self._units}, "order": [c.name for c in self.order],
                   "start_time": start_time, "step_size": h, "metadata": info}
         recording = self.recording(capacity, len(self.recorded), layout)
@@ -357,6 +359,16 @@ class Master:
                 f"which is not an integer multiple of the step size {self.step_size} s"
             )
         return every
+
+
+def _check_memory(rows: int, columns: int) -> None:
+    """Refuse a recording larger than half of this machine's memory, with its size."""
+    needed = rows * columns * 8
+    total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    if needed > total / 2:
+        raise ValueError(f"recording {rows} macro steps x {columns} signals needs {needed / 2**30:.3g} GiB, more than "
+                         f"half of this machine's {total / 2**30:.3g} GiB; choose a larger macro step, fewer signals "
+                         "or record every n-th step")
 
 
 def recorded_result(recording: Recording, rows: int, layout: Mapping[str, Any], complete: bool) -> Result:

@@ -48,6 +48,10 @@ def staged_folder(target: str | Path) -> Iterator[Path]:
     staging.mkdir(parents=True)
     try:
         yield staging
+    except OSError as error:  # a full or failing disk: the target stays as it was
+        shutil.rmtree(staging, ignore_errors=True)
+        raise OutputError(f"{target}: writing the output failed ({error.strerror or error}); {target} is "
+                          "unchanged") from None
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise

@@ -23,17 +23,18 @@ import orchestrator.blocks  # noqa: F401  registers the car's Python blocks for 
 from orchestrator.atomic import write_text
 from orchestrator.autotrans_log import chart_period, log_view
 from orchestrator.component import Component
+from orchestrator.config import RunConfig
 from orchestrator.control import Driver, DriverParameters, ShiftController, ShiftControllerParameters
 from orchestrator.cycles import CycleSource, DriveCycle, load_cycle
 from orchestrator.cycles.manoeuvre import Manoeuvre, ManoeuvreSource, load_manoeuvre
 from orchestrator.experiment import Experiment, run_experiment
-from orchestrator.config import RunConfig
 from orchestrator.fmi import FmuSlave
 from orchestrator.master import StopCondition
 from orchestrator.metrics import Metrics, compute_metrics
+from orchestrator.names import did_you_mean
 from orchestrator.plots import plot_drive_cycle
 from orchestrator.results import Result
-from orchestrator.schedules import ShiftSchedule
+from orchestrator.schedules import ScheduleError, ShiftSchedule
 from orchestrator.schedules.design import schedule_for
 from orchestrator.system import System
 from orchestrator.vehicles import VehicleSpec, VehicleSpecError, load_vehicle, plant_parameters
@@ -114,6 +115,11 @@ class RunOutput:
 
 
 def fmu_paths(config: RunConfig) -> dict[str, Path]:
+    """The FMU of each plant role: ``config.fmus``' replacement, else ours; an unknown role is refused."""
+    for role in config.fmus:
+        if role not in PLANT_FMUS:
+            raise ValueError(f"--fmu {role}=...: the car has no component {role!r}"
+                             + did_you_mean(role, PLANT_FMUS, "plant components"))
     return {name: Path(config.fmus.get(name, Path(config.fmu_dir) / file)) for name, file in PLANT_FMUS.items()}
 
 
@@ -147,6 +153,11 @@ def shift_controller(config: RunConfig, vehicle: VehicleSpec, schedule: ShiftSch
     ``sample_time_s`` there is the chart's period (``None``: every macro step); the other keys
     are ``ShiftControllerParameters`` fields.
     """
+    gears = len(vehicle.gear_ratios)
+    if schedule.gears != gears:
+        raise ScheduleError(f"shift schedule {schedule.name!r} has lines for {schedule.gears} gears, but vehicle "
+                            f"{vehicle.name!r} ({vehicle.path}) has {gears}; give a schedule of {gears - 1} gear pairs "
+                            "(or 'default', the vehicle's own)")
     settings = {key: value for key, value in vehicle.data.get("shift_controller", {}).items() if key != "schedule"}
     sample_time = settings.pop("sample_time_s", None)
     try:

@@ -37,11 +37,23 @@ class Plant(PythonBlock):
         self.y[0] = time + step_size
 
 
-@pytest.mark.parametrize("stop, step, aligned", [(1.004, 0.01, 1.0), (195.0, 0.7, 195.3), (2.0, 0.5, 2.0)])
-def test_the_stop_time_moves_to_the_nearest_whole_step(stop, step, aligned):
-    assert Experiment(stop_time=stop, step_size=step).aligned_stop_time == pytest.approx(aligned, abs=1e-12)
-    assert Experiment(stop_time=stop + 1.0, start_time=1.0, step_size=step).aligned_stop_time == pytest.approx(
-        aligned + 1.0, abs=1e-12)
+@pytest.mark.parametrize("stop, step", [(195.0, 0.01), (0.3, 0.1), (2.0, 0.5), (1800.0, 0.001)])
+def test_the_stop_time_sits_on_the_step_grid_past_rounding_noise(stop, step):
+    steps = round(stop / step)
+    assert Experiment(stop_time=stop, step_size=step).aligned_stop_time == steps * step
+    assert abs(Experiment(stop_time=stop + 1.0, start_time=1.0, step_size=step).aligned_stop_time - (stop + 1.0)) < 1e-9
+
+
+@pytest.mark.parametrize("stop, step, message", [
+    (195.0, 0.7, "278.571 macro steps of 0.7 s, not a whole number"),
+    (1.004, 0.01, "100.4 macro steps"),
+    (10.0, 0.0, "positive, finite"), (10.0, -0.01, "positive, finite"), (10.0, float("nan"), "positive, finite"),
+    (10.0, float("inf"), "positive, finite"), (0.0, 0.01, "after the start time"),
+    (float("nan"), 0.01, "finite time after"),
+])
+def test_a_step_that_does_not_fit_the_run_is_refused(stop, step, message):
+    with pytest.raises(ValueError, match=message):
+        Experiment(stop_time=stop, step_size=step)
 
 
 def test_a_non_prefixed_block_is_named_by_its_ports_in_records_stops_and_results():

@@ -94,20 +94,23 @@ class SignalComparison:
 
 @dataclass(frozen=True)
 class Comparison:
-    """Every compared signal; passes when all do."""
+    """Every compared signal; passes when all do and the result is whole (``problems`` empty)."""
 
     result_path: str
     baseline_path: str
     tolerance: Tolerance
     signals: tuple[SignalComparison, ...]
+    #: why the result cannot pass whatever its signals: incomplete, or short of the baseline's time range
+    problems: tuple[str, ...] = ()
 
     @property
     def passed(self) -> bool:
-        return all(s.passed for s in self.signals)
+        return not self.problems and all(s.passed for s in self.signals)
 
 
 def compare_files(result_path: str | Path, baseline_path: str | Path, tolerance: Tolerance = Tolerance(),
-                  signal_map: Mapping[str, str] | None = None, hold: Collection[str] = ()) -> Comparison:
+                  signal_map: Mapping[str, str] | None = None, hold: Collection[str] = (),
+                  allow_partial: bool = False) -> Comparison:
     """Read both files (``read_result``) and compare them."""
     results = []
     for path in (result_path, baseline_path):
@@ -115,17 +118,20 @@ def compare_files(result_path: str | Path, baseline_path: str | Path, tolerance:
             results.append(read_result(path))
         except (OSError, ValueError, KeyError) as error:
             raise ComparisonError(f"{path}: cannot read this result: {error}") from None
-    return compare(*results, tolerance, signal_map, hold, names=(str(result_path), str(baseline_path)))
+    return compare(*results, tolerance, signal_map, hold, names=(str(result_path), str(baseline_path)),
+                   allow_partial=allow_partial)
 
 
 def compare(result: Result, baseline: Result, tolerance: Tolerance = Tolerance(),
             signal_map: Mapping[str, str] | None = None, hold: Collection[str] = (),
-            names: tuple[str, str] = ("result", "baseline")) -> Comparison:
+            names: tuple[str, str] = ("result", "baseline"), allow_partial: bool = False) -> Comparison:
     """Compare ``result`` against ``baseline``.
 
     ``signal_map`` maps result signal names to baseline names and selects what is compared;
     without it every signal the two have in common (by name, except ``time``) is. ``hold``
     names result signals whose baseline is held between samples instead of interpolated.
+    A result marked incomplete, or one that covers less of the baseline's time range than
+    ``time_tol`` allows, fails whatever its signals; ``allow_partial`` compares the common range.
     """
     r_name, b_name = names
     r_time = _time(result, r_name)
@@ -149,7 +155,22 @@ def compare(result: Result, baseline: Result, tolerance: Tolerance = Tolerance()
         interpolate = held if r_signal in hold else np.interp
         lower, upper = tube(t, b_time, b_values, tolerance, interpolate)
         signals.append(SignalComparison(r_signal, b_signal, t, values, interpolate(t, b_time, b_values), lower, upper))
-    return Comparison(r_name, b_name, tolerance, tuple(signals))
+    problems = () if allow_partial else _coverage_problems(result, r_time, b_time, tolerance.time_tol, names)
+    return Comparison(r_name, b_name, tolerance, tuple(signals), problems)
+
+
+def _coverage_problems(result: Result, r_time: np.ndarray, b_time: np.ndarray, time_tol: float,
+                       names: tuple[str, str]) -> tuple[str, ...]:
+    r_name, b_name = names
+    problems = []
+    if result.metadata.get("complete") is False:
+        problems.append(f"{r_name} is a partial result (complete = false: its run failed or was interrupted)")
+    if r_time[0] > b_time[0] + time_tol or r_time[-1] < b_time[-1] - time_tol:
+        problems.append(f"{r_name} covers {r_time[0]:g}..{r_time[-1]:g} s, less of {b_name}'s {b_time[0]:g}.."
+                        f"{b_time[-1]:g} s than time_tol {time_tol:g} s allows")
+    if problems:
+        problems.append("--allow-partial compares the common range on purpose")
+    return tuple(problems)
 
 
 def held(t: np.ndarray, b_time: np.ndarray, b_values: np.ndarray) -> np.ndarray:
@@ -236,6 +257,7 @@ def format_table(comparison: Comparison) -> str:
              for row in rows]
     lines.insert(1, "-" * len(lines[0]))
     tol = comparison.tolerance
+    lines += [f"FAIL: {problem}" for problem in comparison.problems]
     verdict = "PASS" if comparison.passed else "FAIL"
     lines.append(f"{verdict}: {sum(s.passed for s in comparison.signals)}/{len(comparison.signals)} signals within "
                  f"abs_tol {tol.abs_tol:g}, rel_tol {tol.rel_tol:g}, time_tol {tol.time_tol:g} s")

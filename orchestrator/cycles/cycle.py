@@ -50,6 +50,8 @@ _ALIASES: dict[str, str] = {
 CYCLE_NAMES = ("ECE-15", "EUDC", "NEDC", "WLTC-3b", "WLTC-3a", "UDDS", "FTP-75", "HWFET", "US06")
 
 REQUIRED_COLUMNS = ("time_s", "speed_kmh")
+MAX_SPEED_KMH = 500.0  #: above this a speed column is taken for a unit mistake
+MIN_SPACING_S = 1e-3  #: samples closer than this are taken for a time-unit mistake
 
 
 class CycleError(ValueError):
@@ -146,15 +148,20 @@ def read_cycle_csv(path: Path, name: str | None = None) -> DriveCycle:
             f"{path}: drive cycle file not found; give an existing CSV file with columns "
             f"time_s,speed_kmh or one of the built-in names {', '.join(list_cycles())}"
         )
-    with path.open(newline="", encoding="utf-8-sig") as stream:
-        rows = list(csv.reader(stream))
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as stream:
+            rows = list(csv.reader(stream))
+    except UnicodeDecodeError as error:
+        raise CycleError(f"{path}: not UTF-8 text (byte 0x{error.object[error.start]:02x} at offset {error.start}); "
+                         "save the file as UTF-8") from None
     time, speed_kmh, lines = _parse_rows(rows, path)
     _check_arrays(time, speed_kmh, where=str(path), lines=lines, speed_unit="km/h")
     return DriveCycle(name or path.stem, time, speed_kmh * MS_PER_KMH)
 
 
 def _looks_like_path(text: str) -> bool:
-    return Path(text).suffix != "" or "/" in text or "\\" in text or Path(text).exists()
+    """A file name or path, not a cycle name (a folder named like a cycle does not shadow it)."""
+    return Path(text).suffix != "" or "/" in text or "\\" in text or Path(text).is_file()
 
 
 def _normalise(name: str) -> str:
@@ -240,3 +247,17 @@ def _check_arrays(
     if bad.size:
         i = int(bad[0])
         raise CycleError(f"{at(i)}: speed must not be negative, found {speed[i]:g} {speed_unit}")
+    if time[0] != 0:
+        raise CycleError(f"{at(0)}: the cycle starts at t = {time[0]:g} s; a drive cycle starts at t = 0 s "
+                         "(subtract the first time from the time column)")
+    scale = MS_PER_KMH if speed_unit == "km/h" else 1.0
+    bad = np.flatnonzero(speed * scale > MAX_SPEED_KMH * MS_PER_KMH)
+    if bad.size:
+        i = int(bad[0])
+        raise CycleError(f"{at(i)}: speed {speed[i]:g} {speed_unit} is above {MAX_SPEED_KMH:g} km/h; is the column "
+                         "in another unit?")
+    bad = np.flatnonzero(np.diff(time) < MIN_SPACING_S)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise CycleError(f"{at(i)}: samples {time[i] - time[i - 1]:g} s apart; a drive cycle's samples are at least "
+                         f"{MIN_SPACING_S * 1000:g} ms apart")

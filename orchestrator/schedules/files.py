@@ -95,6 +95,9 @@ def read_schedule(path: str | Path, max_speed_per_gear=None) -> ShiftSchedule:
     if "pedal_pct" not in data:
         raise ScheduleError(f"{where}: missing pedal_pct (pedal breakpoints in %, e.g. [0, 50, 100])")
     pedal_pct = _numbers(data["pedal_pct"], f"{where}: pedal_pct")
+    if len(pedal_pct) > 1 and max(pedal_pct) <= 1:
+        raise ScheduleError(f"{where}: pedal_pct = {pedal_pct} looks like a 0..1 grid; pedal_pct is in % "
+                            f"(0..100), e.g. {[round(p * 100, 6) for p in pedal_pct]}")
     over_acceleration = "acceleration_m_s2" in data
     acceleration = _numbers(data["acceleration_m_s2"], f"{where}: acceleration_m_s2") if over_acceleration else [0.0]
     shifts = data.get("shift")

@@ -17,6 +17,7 @@ import numpy as np
 
 from orchestrator.names import did_you_mean
 from orchestrator.tables import pad_table
+from orchestrator.vehicles.schema import VehicleSpecError, check_vehicle
 from orchestrator.units import RAD_S_PER_RPM
 
 HERE = Path(__file__).parent
@@ -27,10 +28,6 @@ MAX_SPEED_POINTS = 16
 MAX_FUEL_TORQUE_POINTS = 14
 MAX_SPEED_RATIO_POINTS = 24
 MAX_GEARS = 8
-
-
-class VehicleSpecError(ValueError):
-    """A vehicle file that cannot be used, with the file and key named."""
 
 
 @dataclass(frozen=True)
@@ -74,6 +71,7 @@ class VehicleSpec:
                 raise VehicleSpecError(f"'{key}' of vehicle {self.name!r} is a {_kind(node[last])}, "
                                        f"not a {_kind(value)} ({value!r})")
             node[last] = float(value) if isinstance(node[last], float) else value
+        check_vehicle(data, self.path)
         variant = VehicleSpec(self.name if name is None else name, self.path, data)
         plant_parameters(variant)
         return variant
@@ -116,8 +114,9 @@ def load_vehicle(name_or_path: str | Path) -> VehicleSpec:
         raise VehicleSpecError(f"{path}: vehicle file not found") from None
     except tomllib.TOMLDecodeError as error:
         raise VehicleSpecError(f"{path}: not valid TOML: {error}") from None
+    check_vehicle(data, path)
     spec = VehicleSpec(name=str(data.get("name", path.stem)), path=path, data=data)
-    plant_parameters(spec)  # checks every value the FMUs will get
+    plant_parameters(spec)  # checks the tables the FMUs will get
     return spec
 
 
