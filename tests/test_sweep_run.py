@@ -93,26 +93,34 @@ def short_cycle(folder: Path) -> None:
     (folder / "short.csv").write_text("time_s,speed_kmh\n0,0\n2,0\n8,20\n10,20\n")
 
 
-def test_crashing_hanging_and_failing_fmus_fail_their_runs_alone(tmp_path, scheduler, capsys):
-    short_cycle(tmp_path)
-    for kind in ("segfault", "hang", "error"):
-        build_faulty_fmu(kind, tmp_path)
-    copy_fmu("Engine", tmp_path)
-    (tmp_path / "study.toml").write_text('''
+def faulty_sweep(folder: Path, timeout_s: float, kinds=("segfault", "hang", "error")) -> None:
+    short_cycle(folder)
+    for kind in kinds:
+        build_faulty_fmu(kind, folder)
+    copy_fmu("Engine", folder)
+    fmus = ", ".join(f'"Engine_{kind}.fmu"' for kind in kinds)
+    (folder / "study.toml").write_text(f'''
 cycles = ["short.csv"]
-timeout_s = 6
+timeout_s = {timeout_s}
 save = "results"
 [grid]
-"fmu.engine" = ["Engine_segfault.fmu", "Engine_hang.fmu", "Engine_error.fmu", "Engine.fmu"]
+"fmu.engine" = [{fmus}, "Engine.fmu"]
 ''')
+
+
+def test_crashing_hanging_and_failing_fmus_fail_their_runs_alone_named(tmp_path, scheduler, capsys):
+    faulty_sweep(tmp_path, timeout_s=4)
     assert sweep(tmp_path, scheduler=scheduler) == 1
     rows = table(tmp_path).set_index("fmu.engine")
     assert len(rows) == 4
     assert rows["status"].to_dict() == {"Engine_segfault.fmu": "failed", "Engine_hang.fmu": "failed",
                                         "Engine_error.fmu": "failed", "Engine.fmu": "ok"}
-    assert rows.loc["Engine_segfault.fmu", "error"].startswith("the worker process died during the run")
-    assert "engine Engine_segfault.fmu" in rows.loc["Engine_segfault.fmu", "error"]
-    assert rows.loc["Engine_hang.fmu", "error"].startswith("no result after timeout_s = 6 s")
+    # the component, its FMU, the FMI call and the time: the run went to a child process of its worker
+    assert rows.loc["Engine_segfault.fmu", "error"].startswith("SimulationError: component 'engine' in FMU ")
+    assert rows.loc["Engine_segfault.fmu", "error"].endswith(
+        "/Engine_segfault.fmu crashed the simulation process (signal SIGSEGV) in fmi2DoStep at t = 5 s")
+    assert rows.loc["Engine_hang.fmu", "error"].endswith(
+        "/Engine_hang.fmu did not return from fmi2DoStep at t = 5 s within 4 s; the run was stopped")
     failing = rows.loc["Engine_error.fmu", "error"]
     assert "component 'engine'" in failing and "t = 5 s" in failing and "brake disc temperature above 900 K" in failing
     assert "Engine_error.fmu" in failing
@@ -127,15 +135,32 @@ save = "results"
     assert sweep(tmp_path, scheduler=scheduler) == 1
     assert "4 runs, 4 finished before and skipped (3 of them failed; --retry-failed reruns those)" in \
         capsys.readouterr().err
-    (tmp_path / "Engine_hang.fmu").unlink()
     (tmp_path / "study.toml").write_text('''
 cycles = ["short.csv"]
+timeout_s = 4
 [grid]
 "fmu.engine" = ["Engine_error.fmu", "Engine.fmu"]
 ''')
     assert sweep(tmp_path, "--retry-failed", scheduler=scheduler) == 1
     err = capsys.readouterr().err
     assert "2 runs, 1 finished before and skipped" in err and "[1/1] 0 ok, 1 failed" in err
+
+
+def test_on_daemonic_workers_a_crash_kills_the_worker_and_a_hang_outlives_the_wait_yet_the_sweep_goes_on(
+        tmp_path, capsys):
+    faulty_sweep(tmp_path, timeout_s=1, kinds=("segfault", "hang"))
+    config = {**LOCAL_CONFIG, "distributed.worker.daemon": True}  # workers that may not have children
+    with dask.config.set(config), LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                               dashboard_address=":0") as cluster:
+        assert sweep(tmp_path, scheduler=cluster.scheduler_address) == 1
+    rows = table(tmp_path).set_index("fmu.engine")
+    assert rows["status"].to_dict() == {"Engine_segfault.fmu": "failed", "Engine_hang.fmu": "failed",
+                                        "Engine.fmu": "ok"}
+    assert rows.loc["Engine_segfault.fmu", "error"] == (
+        "the worker process died during the run: a crash (segmentation fault, abort or exit) in the native code of "
+        "one of its FMUs: engine Engine_segfault.fmu, converter TorqueConverter.fmu, vehicle Vehicle.fmu")
+    assert rows.loc["Engine_hang.fmu", "error"] == ("no answer from its worker 11 s after the run was sent "
+                                                    "(timeout_s + 10 s; a hanging FMU?); its worker was restarted")
 
 
 def test_a_killed_sweep_resumes_with_the_runs_it_had(tmp_path, scheduler, capsys):

@@ -7,7 +7,7 @@ schedules = ["dynamic", "economy"]   # "default", a design method (designed per 
 step_s = 0.01
 wot = true                            # also the WOT test, for time_0_97_s
 save = "metrics"                      # per-run files: "metrics" or "results" (default: none)
-timeout_s = 600                       # a run that takes longer fails
+timeout_s = 600                       # an FMU call that takes longer fails its run (and a run 10 s longer)
 [grid]                                # the runs are the product of these lists
 "engine.inertia_kg_m2" = [0.2, 2.7]   # any value of the vehicle file, by its dotted name
 "fmu.engine" = ["fmus/Engine.fmu"]    # FMU replacements by role

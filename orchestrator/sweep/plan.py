@@ -44,6 +44,7 @@ class Task:
     algorithm: str
     wot: bool
     keep_result: bool
+    timeout_s: float
 
 
 @dataclass(frozen=True)
@@ -104,7 +105,7 @@ def plan_sweep(sweep: Sweep) -> Plan:
                                  "run (same vehicle values, cycle, schedule and FMUs); list each value once")
         seen[key] = run
         runs.append(PlannedRun(run, Task(key, vehicle, cycle, schedule, roles, sweep.step_s, RunConfig.algorithm,
-                                         sweep.wot, sweep.save == "results")))
+                                         sweep.wot, sweep.save == "results", sweep.timeout_s)))
     return Plan(runs, fmus)
 
 

@@ -1,11 +1,13 @@
 """The Dask driver of a sweep: the planned runs as tasks on worker processes, a row written as each finishes.
 
 Local by default: a ``LocalCluster`` on the loopback with one single-threaded worker process per
-core, whose scheduler never retries a task that killed its worker (``allowed-failures`` 0) and
-gives a worker one task at a time (``worker-saturation`` 1). With ``scheduler`` the runs go to an
-existing cluster. No more runs are in flight than there are worker threads, so a run's time
-counts from its submission and a killed sweep loses only those. A run whose worker died (an FMU
-crashing in native code) or that outlived ``timeout_s`` (its worker is restarted) is a failed row.
+core, not daemonic (so that each run goes to a child process of its worker, see ``task``), whose
+scheduler never retries a task that killed its worker (``allowed-failures`` 0) and gives a worker
+one task at a time (``worker-saturation`` 1). With ``scheduler`` the runs go to an existing
+cluster. No more runs are in flight than there are worker threads, so a run's time counts from its
+submission and a killed sweep loses only those. Beyond what the worker reports, a run whose worker
+died (on daemonic workers, an FMU crashing in native code) or gave no answer ``ANSWER_GRACE_S``
+after ``timeout_s`` (its worker is then restarted) is a failed row.
 """
 
 from __future__ import annotations
@@ -33,13 +35,16 @@ from orchestrator.sweep.plan import PlannedRun, plan_sweep
 from orchestrator.sweep.table import RunsTable, table_row
 from orchestrator.sweep.task import Outcome, execute, one_line
 
-LOCAL_CONFIG = {"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}
+LOCAL_CONFIG = {"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0,
+                "distributed.worker.daemon": False}
 #: the workers' and the scheduler's own log: a dying worker is a failed row here, not a log message
 QUIET = {"DASK_LOGGING__DISTRIBUTED": "critical"}
 CRASHED = ("the worker process died during the run: a crash (segmentation fault, abort or exit) in the native "
            "code of one of its FMUs: {fmus}")
 CONNECT_TIMEOUT_S = 10.0
-HUNG = "no result after timeout_s = {timeout:g} s (a hanging FMU?)"
+#: how much longer than ``timeout_s`` the driver waits for a worker, which reports a hanging FMU call itself
+ANSWER_GRACE_S = 10.0
+HUNG = "no answer from its worker {wait:g} s after the run was sent (timeout_s + {grace:g} s; a hanging FMU?)"
 RESTARTED = "; its worker was restarted"
 
 
@@ -79,7 +84,7 @@ def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None, schedul
         with connect(workers, scheduler) as client:
             if dashboard := _dashboard(client):
                 print(f"Dask dashboard: {dashboard}", file=log)
-            for planned, outcome in _results(client, todo, plan.fmus, sweep.timeout_s):
+            for planned, outcome in _results(client, todo, plan.fmus, sweep.timeout_s + ANSWER_GRACE_S):
                 table.add(table_row(planned, outcome))
                 _save(sweep.save, Path(out) / "runs" / planned.task.key[:16], outcome)
                 progress.finished(planned, outcome)
@@ -136,8 +141,8 @@ def _dashboard(client: Client) -> str | None:
 
 
 def _results(client: Client, todo: list[PlannedRun], fmus: dict[str, bytes],
-             timeout_s: float) -> Iterator[tuple[PlannedRun, Outcome]]:
-    """Each run's outcome as it finishes, never more runs in flight than worker threads.
+             wait_s: float) -> Iterator[tuple[PlannedRun, Outcome]]:
+    """Each run's outcome as it finishes (or after ``wait_s``), never more runs in flight than worker threads.
 
     A task carries its FMUs' bytes (no scattered data that a dying worker could take with it).
     """
@@ -150,7 +155,7 @@ def _results(client: Client, todo: list[PlannedRun], fmus: dict[str, bytes],
             future = client.submit(execute, planned.task, needed, pure=False,
                                    key=f"run-{planned.task.key[:16]}-{clock.time_ns()}")
             running[future] = planned, clock.monotonic()
-        first_deadline = min(started for _, started in running.values()) + timeout_s
+        first_deadline = min(started for _, started in running.values()) + wait_s
         try:
             wait(list(running), timeout=max(0.05, first_deadline - clock.monotonic()), return_when="FIRST_COMPLETED")
         except (TimeoutError, CancelledError):  # a deadline passed, or a run was cancelled: both seen below
@@ -160,11 +165,11 @@ def _results(client: Client, todo: list[PlannedRun], fmus: dict[str, bytes],
             if future.done():
                 del running[future]
                 yield planned, _outcome(future, planned, elapsed)
-            elif elapsed > timeout_s:
+            elif elapsed > wait_s:
                 del running[future]
                 restarted = _stop_hung(client, future)
-                yield planned, Outcome("failed", HUNG.format(timeout=timeout_s) + (RESTARTED if restarted else ""),
-                                       {}, elapsed)
+                reason = HUNG.format(wait=wait_s, grace=ANSWER_GRACE_S) + (RESTARTED if restarted else "")
+                yield planned, Outcome("failed", reason, {}, elapsed)
 
 
 def _outcome(future: Future, planned: PlannedRun, elapsed: float) -> Outcome:

@@ -1,13 +1,14 @@
 """One run of a sweep, as a worker process executes it: the drive (and the WOT test) to an outcome.
 
-A failure of the run (an FMU error, a non-finite signal, a bad variant) is part of the outcome,
-never an exception, so that the sweep records it and goes on. The FMUs arrive as bytes named by
+A failure of the run (an FMU error, a crash or a hang in an FMU, a non-finite signal) is part of
+the outcome, never an exception, so that the sweep records it and goes on. The FMUs arrive as bytes named by
 their SHA-256 and are kept in a cache folder on the worker's machine, one folder per checksum.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
 import tempfile
 import time as clock
 from collections.abc import Mapping
@@ -17,6 +18,7 @@ from pathlib import Path
 from orchestrator.analysis.wot import wot_test
 from orchestrator.atomic import atomic_write
 from orchestrator.config import RunConfig
+from orchestrator.contained import run_contained
 from orchestrator.run import RunOutput, drive
 from orchestrator.sweep.plan import ShippedFmu, Task
 
@@ -36,20 +38,33 @@ class Outcome:
 
 
 def execute(task: Task, fmus: Mapping[str, bytes]) -> Outcome:
-    """Drive the task's cycle (then floor the pedal for the WOT test if asked) with FMUs from ``fmus``."""
+    """Drive the task's cycle (then floor the pedal for the WOT test if asked) with FMUs from ``fmus``.
+
+    In a child process (``orchestrator.contained``) when this process may have children, so that a
+    crash or an FMU call hanging for ``task.timeout_s`` is a failed run naming the component, the FMI
+    call and the time; in a daemonic worker in the worker itself (its death is then the reason).
+    """
     started = clock.perf_counter()
     try:
         config = RunConfig(vehicle=task.vehicle.name, cycle=task.cycle.name, schedule=task.schedule.name,
                            step_size=task.step_s, algorithm=task.algorithm,
                            fmus={role: str(cached_fmu(fmu, fmus[fmu.sha256])) for role, fmu in task.fmus.items()})
-        output = drive(task.vehicle, task.cycle, task.schedule, config)
-        figures = output.metrics.to_dict()
-        if task.wot:
-            wot = wot_test(task.vehicle, task.schedule, dataclasses.replace(config, cycle="WOT"))
-            figures["time_0_97_s"] = wot.time_0_97_s
-    except Exception as error:  # the run failed; the sweep goes on (crashes and hangs: see sweep.run)
+        if multiprocessing.current_process().daemon:
+            figures, output = run(task, config)
+        else:
+            figures, output = run_contained(run, task, config, call_timeout_s=task.timeout_s)
+    except Exception as error:  # the run failed; the sweep goes on
         return Outcome("failed", one_line(error), {}, clock.perf_counter() - started)
-    return Outcome("ok", "", figures, clock.perf_counter() - started, output if task.keep_result else None)
+    return Outcome("ok", "", figures, clock.perf_counter() - started, output)
+
+
+def run(task: Task, config: RunConfig) -> tuple[dict[str, float], RunOutput | None]:
+    """The run's metrics (and ``time_0_97_s``), and its output if the task keeps it."""
+    output = drive(task.vehicle, task.cycle, task.schedule, config)
+    figures = output.metrics.to_dict()
+    if task.wot:
+        figures["time_0_97_s"] = wot_test(task.vehicle, task.schedule, dataclasses.replace(config, cycle="WOT")).time_0_97_s
+    return figures, output if task.keep_result else None
 
 
 def cached_fmu(fmu: ShippedFmu, data: bytes) -> Path:
