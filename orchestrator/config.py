@@ -79,7 +79,7 @@ class OptimalOptions:
     min_dwell_s: float = 3.0
     converter: str = "slipping"
     step_s: float = 1.0
-    shortfall_penalty_g_per_nms: float = 1.0
+    shortfall_penalty_g_per_nms: float = 0.03
 
     def __post_init__(self) -> None:
         for name, label in (("shift_penalty_g", "shift penalty (g)"), ("min_dwell_s", "minimum dwell (s)"),

@@ -158,8 +158,14 @@ sources in `docs/model.md`). Units SI inside; fuel in g and km/l at the edges.
   rest). With the torque asked at or below the closed-throttle torque and the engine above idle,
   the throttle is 0 and no fuel flows; otherwise fuel = max(map(omega, max(T, 0)), 0).
 * **Limits.** Above full load the engine gives its full-load torque and the torque it lacks is
-  a *soft* limit: priced at {shortfall:g} g per N m s (about 50 times the fuel a N m s costs),
-  so the DP lacks torque only where no sequence avoids it, and reported. Above the rev
+  a *soft* limit, priced at {shortfall:g} g per N m s: about three times what delivering it
+  costs (the slope of FC_CI54's fuel map over torque, about 0.011 g/s per N m at 2000-3000 rpm),
+  so the DP prefers gears that have the torque but accepts a brief shortfall where having it
+  would cost more, and reports it. In the plant such a shortfall is a small lag of the car
+  behind the trace (the converter and the flywheel buffer it). At 1 g per N m s, with every
+  shortfall avoided at any price, the DP held 4th through EUDC's 50 km/h cruise (5th lacks
+  torque for the 50 -> 70 km/h ramp in the model, and a downshift cannot spin the flywheel up
+  within the 1 s interval) and its driven optimum fell 2.5 % behind the economy schedule there. Above the rev
   limiter's start (4900 rpm, where the Engine FMU starts cutting fuel) a point is impossible
   (cost infinite); a cycle no sequence can drive is an error.
 * **Fuel** from the map (bilinear, Willans-line extrapolation as the Engine FMU).
