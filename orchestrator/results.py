@@ -138,8 +138,12 @@ def _read_parquet(path: Path) -> Result:
 
 def _read_mat(path: Path) -> Result:
     from scipy.io import loadmat
+    from scipy.io.matlab import MatReadError
 
-    variables = loadmat(path, squeeze_me=False, struct_as_record=True)
+    try:
+        variables = loadmat(path, squeeze_me=False, struct_as_record=True)
+    except MatReadError as error:
+        raise ValueError(f"not a MATLAB MAT file ({error})") from None
     structs = [
         value[0, 0]
         for name, value in variables.items()
