@@ -85,6 +85,7 @@ def main() -> None:
     options.add_argument("--repeats", type=int, default=3, help="rounds of the three timings; the best counts")
     options.add_argument("--json", action="store_true")
     args = options.parse_args()
+    load_before = os.getloadavg()[0]
     plain_loop()  # warm-up: imports, caches
     (one, start1_s), (two, start2_s) = start_cluster(1), start_cluster(2)
     loops, ones, twos = [], [], []
@@ -101,13 +102,15 @@ def main() -> None:
         "overhead_per_run_s": (one_s - loop_s) / runs, "overhead_share_of_run": (one_s - loop_s) / loop_s,
         "cluster_start_1_worker_s": start1_s, "cluster_start_2_workers_s": start2_s,
         "all_s": {"plain_loop": loops, "sweep_1_worker": ones, "sweep_2_workers": twos},
+        "load_average_1_min": {"before": load_before, "after": os.getloadavg()[0]},
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
                    f"{platform.python_version()}, dask {dask.__version__}",
     }
     if args.json:
         print(json.dumps(figures, indent=2))
         return
-    print(f"{runs} ECE-15 runs of the paper's car, best of {args.repeats} ({figures['machine']})")
+    print(f"{runs} ECE-15 runs of the paper's car, best of {args.repeats} ({figures['machine']}; load average "
+          f"{load_before:.1f} before, {figures['load_average_1_min']['after']:.1f} after)")
     print(f"  plain loop          {loop_s:7.2f} s  ({figures['run_s']:.2f} s a run)")
     print(f"  sweep, 1 worker     {one_s:7.2f} s  (cluster start {start1_s:.2f} s, not included)")
     print(f"  sweep, 2 workers    {two_s:7.2f} s  (cluster start {start2_s:.2f} s, not included)")

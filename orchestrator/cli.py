@@ -453,10 +453,12 @@ def parser() -> argparse.ArgumentParser:
     sweep = commands.add_parser("sweep", help="many runs on Dask: vehicle variants x cycles x schedules x FMUs, "
                                 "resumable (exit 0 all ok, 1 some failed, 2 bad input)",
                                 description="Run the sweep file's runs (docs/sweeps.md) into DIR/runs.parquet, one "
-                                "row per run; runs finished before are skipped.")
+                                "row per run; runs finished before are skipped. Exit status 0 when all runs are ok, 1 when "
+                                "some failed (the table is complete), 2 for bad input.")
     sweep.add_argument("file", metavar="FILE.toml", help="the sweep file")
     sweep.add_argument("--out", required=True, metavar="DIR", help="folder of runs.parquet (and runs/, figures/)")
-    sweep.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+    sweep.add_argument("--workers", type=int, metavar="N",
+                       help="worker processes of the local cluster (default: one per core)")
     sweep.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask cluster's scheduler, e.g. "
                        "tcp://host:8786 (default: a local cluster)")
     sweep.add_argument("--retry-failed", action="store_true", help="run the failed runs of the table again")
