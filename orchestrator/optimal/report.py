@@ -139,9 +139,9 @@ sources in `docs/model.md`). Units SI inside; fuel in g and km/l at the edges.
 {converters}
 
   Locked, the model has no slip losses and its bound is far below anything the car can drive
-  (the plant's converter always slips); its optimum, driven through the plant, is no worse than
-  the slipping model's, on some cycles better: the slipping model's errors (below) cost more than
-  ignoring the slip.
+  (the plant's converter always slips, it has no lock-up clutch). Driven through the plant, the
+  two optima come within a few per cent of each other, either way round: the slip the locked
+  model ignores and the slipping model's flywheel errors (below) both mislead the DP.
 * **Engine inertia through the transition cost.** J_e + J_p turns at engine speed; the torque
   to change it, (J_e + J_p)(omega_k - omega_(k-1)) / dt, depends on the gear of this interval
   and of the one before, so the stage cost is a (previous gear, gear) matrix per interval.
@@ -172,8 +172,9 @@ sources in `docs/model.md`). Units SI inside; fuel in g and km/l at the edges.
 * **Shift penalty and minimum dwell.** The state is (gear, intervals in it up to the dwell);
   a shift is allowed after the minimum dwell and costs the penalty. Defaults: {penalty:g} g
   (a tie-break: without it the DP shifts at standstill, where every gear costs the same) and
-  {dwell:g} s (at 1-2 s the driven optimum hunts: 9 and 36 hunting events on ECE-15 with
-  0 g; at 3 s, 0). The gear table starts in 1st, like the shift controller.
+  {dwell:g} s (when the defaults were chosen, with no shift penalty and a dwell of 1 or 2 s,
+  the driven optimum hunted on ECE-15: 9 and 36 events; at 3 s none). The gear table starts
+  in 1st, like the shift controller.
 
 ## Infeasible points
 
@@ -182,10 +183,10 @@ gear. What the DP finds:
 
 {lacking}
 
-On ECE-15 the 15 -> 32 km/h ramp (0.94 m/s2) lacks torque in every gear kept through the
-interval, and the optimum still drives it without a shortfall: it upshifts during the ramp, and
-each upshift releases flywheel energy into the car (the acceleration spikes of the closed loop
-in `docs/model.md`). Checked in `tests/test_optimal.py`.
+On ECE-15 the interval at 56 s is the 15 -> 32 km/h ramp (0.94 m/s2): no gear kept through it
+has the torque. The optimum upshifts during the ramp instead, and each upshift releases
+flywheel energy into the car (the acceleration spikes of the closed loop in `docs/model.md`);
+`tests/test_optimal.py` checks both.
 
 ## Checks
 
