@@ -7,10 +7,12 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from orchestrator import __version__
 from orchestrator.cli import main
+from orchestrator.config import RunConfig
 from orchestrator.cycles import DriveCycle
 from orchestrator.schedules import load_schedule
 from orchestrator.schedules.design import schedule_for
@@ -20,7 +22,7 @@ from orchestrator.sweep.plan import plan_sweep
 from orchestrator.sweep.plots import pareto_front
 from orchestrator.vehicles import VehicleSpecError, load_vehicle
 
-FMUS = Path(__file__).resolve().parents[1] / "fmus"
+FMUS = Path(RunConfig.fmu_dir)  # our FMUs, which a run uses unless told otherwise
 
 
 def sweep_file(tmp_path: Path, text: str) -> Path:
@@ -163,3 +165,18 @@ def test_the_pareto_front_is_the_set_of_runs_no_other_run_beats_on_both():
     front = pareto_front(time, economy)
     assert set(front) == set(range(60)) - beaten and 0 < len(front) < 60
     assert np.all(np.diff(time[front]) >= 0)
+
+
+@pytest.mark.parametrize("content", [b"not parquet", None])
+def test_a_folder_whose_runs_parquet_is_no_runs_table_is_refused(tmp_path, capsys, content):
+    out = tmp_path / "out"
+    out.mkdir()
+    if content is None:
+        pd.DataFrame({"time": [0.0]}).to_parquet(out / "runs.parquet")
+    else:
+        (out / "runs.parquet").write_bytes(content)
+    path = sweep_file(tmp_path, 'cycles = ["ECE-15"]\n')
+    assert main(["sweep", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"driveline sweep: error: {out / 'runs.parquet'}: not a")
+    assert err.rstrip().endswith("move it away or choose another folder")

@@ -23,6 +23,7 @@ from distributed import LocalCluster
 from faulty_fmu import build_faulty_fmu, copy_fmu
 from orchestrator.analysis.wot import wot_test
 from orchestrator.cli import main
+from orchestrator.config import RunConfig
 from orchestrator.schedules.design import schedule_for
 from orchestrator.sweep.run import LOCAL_CONFIG
 from orchestrator.sweep.table import METRIC_COLUMNS
@@ -79,7 +80,8 @@ save = "metrics"
     vehicle = load_vehicle(light)
     assert row["time_0_97_s"] == wot_test(vehicle, schedule_for(vehicle, "dynamic")).time_0_97_s
     for role, file in (("engine", "Engine"), ("converter", "TorqueConverter"), ("vehicle", "Vehicle")):
-        assert row[f"fmu.{role}.sha256"] == hashlib.sha256((ROOT / "fmus" / f"{file}.fmu").read_bytes()).hexdigest()
+        ours = Path(RunConfig.fmu_dir) / f"{file}.fmu"
+        assert row[f"fmu.{role}.sha256"] == hashlib.sha256(ours.read_bytes()).hexdigest()
     # the light flywheel accelerates faster (the paper's WOT times fit it) and the per-run files are there
     assert row["time_0_97_s"] < rows.loc[2.7, "time_0_97_s"]
     saved = json.loads((tmp_path / "out" / "runs" / row["key"][:16] / "metrics.json").read_text())

@@ -46,8 +46,18 @@ class RunsTable:
 
     def __init__(self, folder: Path):
         self.path = Path(folder) / TABLE_NAME
-        rows = pd.read_parquet(self.path).to_dict("records") if self.path.exists() else []
-        self.rows: dict[str, dict] = {row["key"]: row for row in rows}
+        self.rows: dict[str, dict] = {row["key"]: row for row in self._read()} if self.path.exists() else {}
+
+    def _read(self) -> list[dict]:
+        try:
+            frame = pd.read_parquet(self.path)
+        except (OSError, ValueError) as error:
+            raise ValueError(f"{self.path}: not a readable runs table ({error}); move it away or choose another "
+                             "folder") from None
+        if not {"key", "status"} <= set(frame.columns):
+            raise ValueError(f"{self.path}: not a runs table (no 'key' and 'status' columns); move it away or "
+                             "choose another folder")
+        return frame.to_dict("records")
 
     def status(self, key: str) -> str | None:
         """"ok", "failed", or ``None`` for a run not in the table."""
