@@ -5,17 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.interpolate import RegularGridInterpolator
 
 from orchestrator.analysis.wot import FullThrottle, crossing, wot_test
 from orchestrator.control import Driver
 from orchestrator.schedules.acceleration import design_dynamic
 from orchestrator.schedules.economy import design_economy
 from orchestrator.schedules.locked_driveline import LockedDriveline
-from orchestrator.tables import interpolate
-from orchestrator.units import RAD_S_PER_RPM as RPM
+
 from orchestrator.vehicles import load_vehicle
 
 KMH = 1 / 3.6
+RPM = np.pi / 30  # rad/s per rpm
 
 
 def test_crossing_interpolates_time_and_distance():
@@ -34,13 +35,15 @@ def test_full_throttle_has_the_driver_ports():
 
 def reference_time_to(spec, upshift: np.ndarray, target: float, debounce=0.08, min_in_gear=1.0, h=0.01) -> float:
     """Time (s) to ``target`` (m/s) at full pedal from an ODE of engine, converter and vehicle
-    written here from the paper's eq. (1)-(12) and the spec's tables, integrated by solve_ivp;
+    written here from the paper's eq. (1)-(12) and the spec's tables (scipy's linear interpolation,
+    no project code), integrated by solve_ivp;
     shifts when the speed has been above the full-pedal upshift line for ``debounce`` and the
     gear engaged for ``min_in_gear`` (the shift controller's timers), one step ``h`` later."""
     g = spec.get
     rpm = lambda key: np.asarray(g(key), float) * RPM  # noqa: E731
     torque_grids = [np.asarray(g("engine.torque_map.pedal"), float), rpm("engine.torque_map.speed_rpm")]
-    torque_map = np.asarray(g("engine.torque_map.torque_Nm"), float)
+    torque_map = RegularGridInterpolator(torque_grids, np.asarray(g("engine.torque_map.torque_Nm"), float))
+    torque_low, torque_high = [grid[0] for grid in torque_grids], [grid[-1] for grid in torque_grids]
     ratio_grid = np.asarray(g("torque_converter.speed_ratio"), float)
     k_factor = np.asarray(g("torque_converter.k_factor_rad_s_per_sqrt_Nm"), float)
     torque_ratio = np.asarray(g("torque_converter.torque_ratio"), float)
@@ -60,7 +63,7 @@ def reference_time_to(spec, upshift: np.ndarray, target: float, debounce=0.08, m
         def f(t, y):
             omega, v = y
             throttle = min(max((rev - omega) / band, 0.0), 1.0)
-            brake_torque = float(interpolate(torque_grids, torque_map, [throttle, omega], False)[0])
+            brake_torque = float(torque_map(np.clip([throttle, omega], torque_low, torque_high))[0])  # held at the edges
             sr = v * r / rw / omega  # forward driving only at full pedal
             capacity = np.interp(min(sr, start), ratio_grid, k_factor) ** -2 * (
                 (1 - sr) / (1 - start) if sr > start else 1.0)
