@@ -17,7 +17,8 @@ stopped, the driver holds the brake with ``hold_brake_force`` and releases the p
 torque converter's creep torque would otherwise move the car. The integrator is reset while
 holding. Holding ends as soon as the reference speed or acceleration becomes positive.
 
-Default gains, tuned closed loop on the paper's car over ECE-15 (grid search, docs/driver.md):
+Default gains, tuned closed loop on the paper's car over ECE-15 (grid search in
+studies/driver_gains.py, docs/orchestrator.md "Driver gains"):
 kp = 2.2 s/m, ki = 0.6 1/m, kd = 0.3 s2/m (0.2 s filter), kff_acceleration = 1.0 s2/m. The
 plant gain from pedal to acceleration is small: the paper's engine inertia J_e = 2.7 kg m2 makes
 the rotating-mass factor of eq. (14) 5.3 in 1st, so full pedal gives only ~0.85 m/s2 at
