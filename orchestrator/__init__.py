@@ -1,3 +1,17 @@
-"""Automatic-transmission shift schedule design and FMU-based driveline co-simulation."""
+"""Automatic-transmission shift schedule design and FMU-based driveline co-simulation.
+
+The distribution is called ``driveline`` (``pip install driveline``, the ``driveline`` command);
+the package it installs is ``orchestrator``. The public Python API: ``orchestrator.api``.
+"""
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    """The public API (``orchestrator.api``), imported on first use so that ``import orchestrator`` stays light."""
+    import importlib
+
+    api = importlib.import_module("orchestrator.api")
+    if name in api.__all__:
+        return getattr(api, name)
+    raise AttributeError(f"module 'orchestrator' has no attribute {name!r}")

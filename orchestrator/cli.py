@@ -11,6 +11,7 @@ import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import orchestrator
 from orchestrator.config import (
     ALGORITHMS, CONVERTER_MODES, DESIGN_METHODS, DOWNSHIFT_RULES, TUNED_CYCLES, TUNED_EVALUATIONS, TUNED_METHOD,
     WOT_MAX_DURATION_S, DesignOptions, OptimalOptions, RunConfig,
@@ -193,9 +194,11 @@ def command_wot(args: argparse.Namespace) -> int:
 def command_reproduce(args: argparse.Namespace) -> int:
     from orchestrator.analysis.reproduce import reproduce
     from orchestrator.analysis.results_page import write_results_page
+    from orchestrator.outputs import staged_folder
 
-    summary = reproduce(args.out)
-    page = write_results_page(summary, args.out, args.docs)
+    with staged_folder(args.out) as staging:
+        summary = reproduce(staging)
+        page = write_results_page(summary, staging, args.docs)
     print("Table I        ours dynamic  ours economy  paper dynamic  paper economy")
     for key, label in (("distance_error_pct", "distance err %"), ("rms_speed_error_kmh", "RMS km/h"),
                        ("fuel_economy_km_per_l", "km/l"), ("time_0_97_s", "0-97 km/h s")):
@@ -333,6 +336,7 @@ def command_ssp_export(args: argparse.Namespace) -> int:
 
 def parser() -> argparse.ArgumentParser:
     main = argparse.ArgumentParser(prog="driveline", description=__doc__)
+    main.add_argument("--version", action="version", version=f"driveline {orchestrator.__version__}")
     commands = main.add_subparsers(dest="command", required=True)
 
     run = commands.add_parser("run", help="drive a cycle with the car in co-simulation")
@@ -428,8 +432,8 @@ def parser() -> argparse.ArgumentParser:
 
     reproduce = commands.add_parser("reproduce", help="reproduce Table I and the figures; write docs/results.md")
     reproduce.add_argument("--out", default="out/reproduce", help="folder for table1.json, schedules, figures")
-    reproduce.add_argument("--docs", default=str(Path(__file__).resolve().parents[1] / "docs"),
-                           help="docs folder that gets results.md and figures/reproduce/")
+    reproduce.add_argument("--docs", default="docs", help="docs folder that gets results.md and "
+                           "figures/reproduce/ (default: docs, in the current folder: the project's from its root)")
     reproduce.set_defaults(handler=command_reproduce)
 
     optimal = commands.add_parser("optimal", help="fuel-optimal gear sequence of a cycle (dynamic programming), "

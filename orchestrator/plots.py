@@ -1,7 +1,9 @@
-"""Plots of a run's result: the drive-cycle panels of the paper's Fig. 6-10, one PNG each.
+"""Plots of a run's result: the drive-cycle panels of the paper's Fig. 6-10.
 
-Signals are SI in the result; each panel converts to the units engineers read (km/h, rpm,
-%, g/s) and labels its axes with them.
+``drive_cycle_figure`` stacks every panel the result has signals for into one matplotlib
+``Figure`` (for notebooks and reports); ``plot_drive_cycle`` writes one PNG per panel. Signals
+are SI in the result; each panel converts to the units engineers read (km/h, rpm, %, g/s) and
+labels its axes with them; titles name the car, the cycle and the schedule.
 """
 
 from __future__ import annotations
@@ -23,6 +25,10 @@ class _Curve:
     scale: float = 1.0
     right: bool = False  # on a second y axis
     step: bool = False
+    minus: str | None = None  # drawn as signal - minus
+
+    def signals(self) -> tuple[str, ...]:
+        return (self.signal,) if self.minus is None else (self.signal, self.minus)
 
 
 @dataclass(frozen=True)
@@ -32,6 +38,7 @@ class _Panel:
     left: str
     curves: tuple[_Curve, ...]
     right: str = ""
+    integer: bool = False  # an axis of whole numbers (the gear)
 
 
 _PANELS = (
@@ -39,7 +46,10 @@ _PANELS = (
         _Curve("cycle.speed", "reference", KMH_PER_MS),
         _Curve("vehicle.speed", "vehicle", KMH_PER_MS),
     )),
-    _Panel("gear.png", "Gear", "gear", (_Curve("shift.gear", "gear", step=True),)),
+    _Panel("speed_error.png", "Speed error, vehicle - reference", "error (km/h)", (
+        _Curve("vehicle.speed", "error", KMH_PER_MS, minus="cycle.speed"),
+    )),
+    _Panel("gear.png", "Gear", "gear", (_Curve("shift.gear", "gear", step=True),), integer=True),
     _Panel("engine_speed.png", "Engine speed", "engine speed (rpm)", (
         _Curve("engine.speed", "engine", RPM_PER_RAD_S),
     )),
@@ -54,36 +64,77 @@ _PANELS = (
 )
 
 
-def plot_drive_cycle(result: Result, out_dir: str | Path) -> list[Path]:
-    """Write one PNG per drive-cycle panel whose signals are in ``result``; return their paths."""
-    out_dir = Path(out_dir)
-    return [_plot_panel(result.signals, panel, out_dir / panel.file) for panel in _PANELS if _has_any(result, panel)]
+def run_title(result: Result) -> str:
+    """``paper car on ECE-15, schedule default`` from the result's metadata (what is known of it)."""
+    run = result.metadata.get("run", {})
+    parts = [f"{run['vehicle']} car" if run.get("vehicle") else "", f"on {run['cycle']}" if run.get("cycle") else "",
+             f"schedule {result.metadata['schedule']}" if result.metadata.get("schedule") else ""]
+    return " ".join(part for part in parts[:2] if part) + (f", {parts[2]}" if parts[2] else "")
 
 
-def _has_any(result: Result, panel: _Panel) -> bool:
-    return any(curve.signal in result.signals for curve in panel.curves)
-
-
-def _plot_panel(signals: pd.DataFrame, panel: _Panel, path: Path) -> Path:
+def drive_cycle_figure(result: Result, title: str | None = None):
+    """One matplotlib ``Figure``: every panel the result has signals for, over a shared time axis."""
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(8, 3.5), layout="constrained")
-    left = figure.add_subplot()
-    right = left.twinx() if any(c.right and c.signal in signals for c in panel.curves) else None
+    panels = [panel for panel in _PANELS if _has_all(result, panel)]
+    figure = Figure(figsize=(9, 2.2 * len(panels) + 0.6), layout="constrained")
+    axes = figure.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, panel in zip(axes, panels):
+        _draw(ax, result.signals, panel, title=False)
+    axes[-1].set_xlabel("time (s)")
+    figure.suptitle(title if title is not None else run_title(result))
+    return figure
+
+
+def plot_drive_cycle(result: Result, out_dir: str | Path) -> list[Path]:
+    """Write one PNG per drive-cycle panel whose signals are in ``result``; return their paths."""
+    from matplotlib.figure import Figure
+
+    out_dir = Path(out_dir)
+    written = []
+    for panel in (p for p in _PANELS if _has_all(result, p)):
+        figure = Figure(figsize=(8, 3.5), layout="constrained")
+        ax = figure.add_subplot()
+        _draw(ax, result.signals, panel, title=True)
+        ax.set_xlabel("time (s)")
+        figure.suptitle(run_title(result), fontsize="small")
+        written.append(_save(figure, out_dir / panel.file))
+    return written
+
+
+def _has_all(result: Result, panel: _Panel) -> bool:
+    """Whether every signal of some curve of ``panel`` is in ``result``."""
+    return any(all(name in result.signals for name in curve.signals()) for curve in panel.curves)
+
+
+def _draw(left, signals: pd.DataFrame, panel: _Panel, title: bool) -> None:
+    from matplotlib.ticker import MaxNLocator
+
+    curves = [c for c in panel.curves if all(name in signals for name in c.signals())]
+    right = left.twinx() if any(c.right for c in curves) else None
     time = signals["time"].to_numpy()
     lines = []
-    for number, curve in enumerate(c for c in panel.curves if c.signal in signals):
+    for number, curve in enumerate(curves):
         axes = right if curve.right else left
-        values = signals[curve.signal].to_numpy() * curve.scale
+        values = signals[curve.signal].to_numpy()
+        if curve.minus is not None:
+            values = values - signals[curve.minus].to_numpy()
         draw = axes.step if curve.step else axes.plot
         kwargs = {"where": "post"} if curve.step else {}
-        lines += draw(time, values, color=f"C{number}", label=curve.label, **kwargs)
-    left.set(title=panel.title, xlabel="time (s)", ylabel=panel.left)
+        # the reference drawn wide and light under the vehicle, so that it shows where they coincide
+        style = {"linewidth": 3.0, "alpha": 0.4} if curve.label == "reference" else {"linewidth": 1.0}
+        lines += draw(time, values * curve.scale, color=f"C{number}", label=curve.label, **kwargs, **style)
+    left.set(ylabel=panel.left, **({"title": panel.title} if title else {}))
     left.grid(True, alpha=0.3)
+    if panel.integer:
+        left.yaxis.set_major_locator(MaxNLocator(integer=True))
     if right is not None:
         right.set_ylabel(panel.right)
     if len(lines) > 1:
-        left.legend(handles=lines, loc="best")
+        left.legend(handles=lines, loc="upper left", bbox_to_anchor=(1.08 if right else 1.0, 1.0), fontsize="small")
+
+
+def _save(figure, path: Path) -> Path:
     with atomic_write(path) as tmp:
         figure.savefig(tmp, format="png", dpi=120)
     return path

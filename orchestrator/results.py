@@ -44,6 +44,16 @@ class Result:
         """False for the partial result of a run that stopped on an error."""
         return bool(self.metadata.get("complete", False))
 
+    def to_pandas(self) -> pd.DataFrame:
+        """The signals: ``time`` (s) and one SI column per ``component.port`` (units in ``units``)."""
+        return self.signals
+
+    def __repr__(self) -> str:
+        time = self.signals["time"]
+        span = f"{time.iloc[0]:g}..{time.iloc[-1]:g} s" if len(time) else "no samples"
+        return (f"Result({len(time)} samples x {len(self.signals.columns) - 1} signals, {span}, "
+                f"{'complete' if self.complete else 'incomplete'})")
+
     def write(self, path: str | Path) -> Path:
         """Write in the format the suffix names: ``.csv``, ``.parquet`` or ``.mat``."""
         return _by_suffix(path, {".csv": self.write_csv, ".parquet": self.write_parquet, ".mat": self.write_mat})(path)

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
+import pandas as pd
+
 import orchestrator.blocks  # noqa: F401  registers the car's Python blocks for system files
 from orchestrator.atomic import write_text
 from orchestrator.autotrans_log import chart_period, log_view
@@ -32,7 +34,7 @@ from orchestrator.fmi import FmuSlave
 from orchestrator.master import StopCondition
 from orchestrator.metrics import Metrics, compute_metrics
 from orchestrator.names import did_you_mean
-from orchestrator.plots import plot_drive_cycle
+from orchestrator.plots import drive_cycle_figure, plot_drive_cycle, run_title
 from orchestrator.results import Result
 from orchestrator.schedules import ScheduleError, ShiftSchedule
 from orchestrator.schedules.design import schedule_for
@@ -103,6 +105,21 @@ class RunOutput:
             s["shift.gear"].to_numpy(), fuel_kg=float(s["engine.fuelMass"].iloc[-1]),
             fuel_density_kg_per_l=self.fuel_density_kg_per_l,
         )
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The run's signals: ``time`` (s) and one SI column per ``component.port``."""
+        return self.result.signals
+
+    def plot(self, title: str | None = None):
+        """The drive-cycle panels (speed, error, gear, engine speed, pedal and brake, fuel) as one matplotlib Figure."""
+        return drive_cycle_figure(self.result, title)
+
+    def __repr__(self) -> str:
+        metrics = self.metrics
+        figures = ("open loop" if metrics is None else
+                   f"distance error {metrics.distance_error_pct:+.2f} %, RMS {metrics.rms_speed_error_kmh:.3f} km/h, "
+                   f"{metrics.fuel_economy_km_per_l:.2f} km/l, {metrics.shifts} shifts")
+        return f"RunOutput({run_title(self.result)}: {figures})"
 
     def save(self, folder: str | Path, plots: bool = True) -> list[Path]:
         """Write the result (CSV, Parquet, MAT), ``metrics.json`` when there are metrics, and the plots."""
@@ -207,17 +224,19 @@ def run_cycle(config: RunConfig) -> RunOutput:
 
 def drive(vehicle: VehicleSpec, cycle: DriveCycle, schedule: ShiftSchedule, config: RunConfig | None = None,
           driver: Component | None = None, duration_s: float | None = None,
-          stop_when: Sequence[StopCondition] = (), shift: Component | None = None) -> RunOutput:
+          stop_when: Sequence[StopCondition] = (), shift: Component | None = None,
+          progress: bool | None = None) -> RunOutput:
     """Drive ``cycle`` (for ``duration_s``, default its duration) with ``schedule`` in closed loop.
 
     ``driver`` replaces the PID driver (the WOT test floors the pedal), ``shift`` the shift
     controller (its ``events``, if any, are the run's); ``stop_when`` ends the run early.
-    ``config`` gives the step, algorithm, FMUs and controller settings.
+    ``config`` gives the step, algorithm, FMUs and controller settings; ``progress`` as ``Experiment``'s.
     """
     config = config or RunConfig(vehicle=vehicle.name, cycle=cycle.name)
     system, shift = build_car(config, vehicle, cycle, schedule, driver, shift)
     experiment = Experiment(stop_time=cycle.duration_s if duration_s is None else duration_s,
-                            step_size=config.step_size, algorithm=config.algorithm, stop_when=stop_when)
+                            step_size=config.step_size, algorithm=config.algorithm, stop_when=stop_when,
+                            progress=progress)
     result = run_experiment(system, experiment, {"run": config.to_dict(), "schedule": schedule.name})
     return RunOutput(result, list(getattr(shift, "events", [])), vehicle.fuel_density_kg_per_l)
 

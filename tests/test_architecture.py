@@ -26,7 +26,7 @@ LAYERS = (
     ("schedules",),
     ("control", "reference_plant", "autotrans_log", "blocks", "plots"),
     ("run",),
-    ("ssp", "bench", "analysis", "optimal", "sweep"),
+    ("ssp", "bench", "analysis", "api", "optimal", "sweep"),
     ("simulate",),
     ("cli", "__main__"),
 )

@@ -154,7 +154,8 @@ def test_drive_cycle_plots_skip_absent_panels(tmp_path):
                  "driver.brakeForce", "engine.fuelMassFlow", "engine.fuelMass"):
         full[name] = np.abs(SPEED)
     written = plot_drive_cycle(Result(full), tmp_path / "all")
-    assert [p.name for p in written] == ["speed.png", "gear.png", "engine_speed.png", "pedal_brake.png", "fuel.png"]
+    assert [p.name for p in written] == ["speed.png", "speed_error.png", "gear.png", "engine_speed.png",
+                                         "pedal_brake.png", "fuel.png"]
     assert all(p.read_bytes().startswith(b"\x89PNG") for p in written)
     assert sorted(p.name for p in (tmp_path / "all").iterdir()) == sorted(p.name for p in written)
 

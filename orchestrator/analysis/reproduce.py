@@ -19,6 +19,7 @@ from orchestrator.config import DesignOptions
 from orchestrator.analysis.wot import wot_test
 from orchestrator.atomic import atomic_write, write_text
 from orchestrator.cycles import DriveCycle, load_cycle
+from orchestrator.outputs import staged_folder
 from orchestrator.plots import plot_drive_cycle
 from orchestrator.run import RunOutput, drive
 from orchestrator.schedules import write_schedule
@@ -169,7 +170,6 @@ def _plot_cycle(cycle: DriveCycle, path: Path) -> Path:
 def publish_figures(out_dir: str | Path, docs_dir: str | Path) -> Path:
     """Copy ``out_dir/figures`` to ``docs_dir/figures/reproduce`` (replacing it); return it."""
     target = Path(docs_dir) / "figures" / "reproduce"
-    if target.exists():
-        shutil.rmtree(target)
-    shutil.copytree(Path(out_dir) / "figures", target)
+    with staged_folder(target) as staging:
+        shutil.copytree(Path(out_dir) / "figures", staging, dirs_exist_ok=True)
     return target

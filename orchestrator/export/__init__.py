@@ -7,11 +7,13 @@ CasADi) and gcc.
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
-PACKAGE_DIR = PROJECT_ROOT / "modelica" / "Driveline"
-FMU_DIR = PROJECT_ROOT / "fmus"
+#: the package's data (the top-level modelica/ and fmus/ of a checkout link here)
+PACKAGE_ROOT = Path(str(resources.files("orchestrator")))
+PACKAGE_DIR = PACKAGE_ROOT / "modelica" / "Driveline"
+FMU_DIR = PACKAGE_ROOT / "fmus"
 FMU3_DIR = FMU_DIR / "fmi3"
 BLOCKS = ("Engine", "TorqueConverter", "Vehicle")
 #: stand-ins for FMUs from other tools, exported into ``swap/`` (docs/swapping.md)

@@ -1,0 +1,74 @@
+"""The public Python API: run a cycle by names or objects, and get a result to read, plot and save.
+
+```python
+import orchestrator as dl
+
+run = dl.run_cycle("ECE-15", vehicle="paper", schedule="economy")
+run                                  # RunOutput(paper car on ECE-15, schedule economy: ... km/l, ... shifts)
+run.metrics.fuel_economy_km_per_l    # the figures of Table I
+frame = run.to_pandas()              # time (s) and every signal in SI units
+run.plot()                           # a matplotlib Figure of the drive-cycle panels
+```
+
+Everything here is stable; docs/api.md describes it. The rest of the package is free to change.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+from orchestrator.analysis.wot import WotResult, wot_test
+from orchestrator.config import DesignOptions, RunConfig
+from orchestrator.cycles import DriveCycle, load_cycle
+from orchestrator.master import SimulationError
+from orchestrator.results import Result, read_result
+from orchestrator.run import RunOutput, drive
+from orchestrator.schedules import ShiftSchedule, load_schedule, write_schedule
+from orchestrator.schedules.design import design_schedule, schedule_for
+from orchestrator.vehicles import VehicleSpec, load_vehicle
+
+__all__ = ["DesignOptions", "DriveCycle", "Result", "RunConfig", "RunOutput", "ShiftSchedule", "SimulationError",
+           "VehicleSpec", "WotResult", "design", "load_cycle", "load_schedule", "load_vehicle", "read_result",
+           "run_cycle", "wot", "write_schedule"]
+
+
+def run_cycle(cycle: str | DriveCycle = RunConfig.cycle, vehicle: str | VehicleSpec = RunConfig.vehicle,
+              schedule: str | ShiftSchedule = RunConfig.schedule, *, progress: bool = False,
+              **settings: Any) -> RunOutput:
+    """Drive ``cycle`` with ``vehicle`` and ``schedule`` in closed loop through the plant FMUs.
+
+    Each may be a name (a built-in cycle such as ``"WLTC-3b"``, a shipped vehicle, ``"default"`` or a
+    design method ``"dynamic"``/``"economy"``/``"economy_3p"``), a file path, or an object.
+    ``settings`` are ``RunConfig`` fields (``step_size``, ``algorithm``, ``fmus``, ``driver``, ``shift``).
+    ``progress`` shows a bar on stderr.
+    """
+    spec = vehicle if isinstance(vehicle, VehicleSpec) else load_vehicle(vehicle)
+    trace = cycle if isinstance(cycle, DriveCycle) else load_cycle(cycle)
+    lines = schedule if isinstance(schedule, ShiftSchedule) else schedule_for(spec, schedule)
+    config = replace(RunConfig(**settings), vehicle=_name(vehicle, spec.name), cycle=_name(cycle, trace.name),
+                     schedule=_name(schedule, lines.name))
+    return drive(spec, trace, lines, config, progress=progress)
+
+
+def design(method: str = DesignOptions.method, vehicle: str | VehicleSpec = RunConfig.vehicle,
+           **options: Any) -> ShiftSchedule:
+    """A schedule designed for ``vehicle`` by ``method`` (``dynamic``: paper III.A, ``economy``: III.B).
+
+    ``options`` are ``DesignOptions`` fields (``buffer_zone``, ``pedal_step_pct``, ``downshift``,
+    ``three_parameter``, ``engine_fmu``).
+    """
+    spec = vehicle if isinstance(vehicle, VehicleSpec) else load_vehicle(vehicle)
+    return design_schedule(spec, DesignOptions(method, **options)).schedule
+
+
+def wot(vehicle: str | VehicleSpec = RunConfig.vehicle, schedule: str | ShiftSchedule = RunConfig.schedule
+        ) -> WotResult:
+    """The wide-open-throttle test (SAE J1491): times and distances to 97 and 100 km/h."""
+    spec = vehicle if isinstance(vehicle, VehicleSpec) else load_vehicle(vehicle)
+    return wot_test(spec, schedule if isinstance(schedule, ShiftSchedule) else schedule_for(spec, schedule))
+
+
+def _name(given: object, own: str) -> str:
+    """The name a run records: as the user wrote it, or the object's own."""
+    return str(given) if isinstance(given, str) else own
