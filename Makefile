@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: run test bench export
+.PHONY: run test bench export wheel-check
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -24,3 +24,6 @@ bench: $(VENV)/.installed
 
 export: $(VENV)/.installed
 	$(BIN)/driveline export
+
+wheel-check:
+	bash .ci/wheel-check
