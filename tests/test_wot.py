@@ -12,7 +12,6 @@ from orchestrator.control import Driver
 from orchestrator.schedules.acceleration import design_dynamic
 from orchestrator.schedules.economy import design_economy
 from orchestrator.schedules.locked_driveline import LockedDriveline
-
 from orchestrator.vehicles import load_vehicle
 
 KMH = 1 / 3.6

@@ -34,6 +34,12 @@ def best_bsfc_g_per_kwh(vehicle_name: str = "paper") -> tuple[float, float, floa
     return float(bsfc[i, j]), float(speed[i, 0] * 30 / np.pi), float(torque[i, j])
 
 
+def idle_fuel_g_per_s(vehicle_name: str = "paper") -> tuple[float, float]:
+    """The engine map's fuel flow (g/s) at zero brake torque and idle speed, and that speed (rpm)."""
+    engine = engine_maps_from_spec(load_vehicle(vehicle_name))
+    return float(engine.fuel_mass_flow(engine.idle_speed, 0.0)) * 1e3, engine.idle_speed * 30 / np.pi
+
+
 def write_results_page(summary: dict, out_dir: str | Path, docs_dir: str | Path) -> Path:
     """Copy the figures of ``out_dir`` under ``docs_dir/figures/reproduce`` and write ``results.md``."""
     docs = Path(docs_dir)
@@ -49,6 +55,7 @@ def page(s: dict) -> str:
     cycle, paper_cycle = s["cycle"], s["paper_cycle"]
     delta = s["rotating_mass_factor"]
     bsfc, bsfc_rpm, bsfc_nm = best_bsfc_g_per_kwh()
+    idle_fuel, idle_rpm = idle_fuel_g_per_s()
     up = s["upshift_at_full_pedal_kmh"]
     fig = "figures/reproduce"
     table = "\n".join(
@@ -115,19 +122,17 @@ therefore for a slightly different trace.
 **Tracking error.** Distance error {dyn['distance_error_pct']:+.2f} / {eco['distance_error_pct']:+.2f} %
 and RMS {dyn['rms_speed_error_kmh']:.2f} / {eco['rms_speed_error_kmh']:.2f} km/h against the paper's
 +0.17 / +0.08 % and 0.47 / 0.45 km/h: same order, our car lags slightly (negative), the paper's leads.
-Our driver is a PID with acceleration feed-forward tuned on this car (`orchestrator/control/driver.py`); the paper's
-gains are not given. The lag comes from where the car is at full pedal: with the 2.7 kg m2 flywheel the
-35 -> 50 km/h ramp of ECE-15 alone loses about 1.6 m. It does not close by tuning: higher gains, a
-look-ahead feed-forward and a kick-down on pedal position give -0.26 % at best (default schedule) and
-worse for the designed ones, because a downshift makes the engine spin its flywheel up, which costs this
-car acceleration. So the paper's 0.17 % is not reached here.
+Our driver is a PID with acceleration feed-forward tuned on this car (`orchestrator/control/driver.py`;
+the gain study `studies/driver_gains.py` and its figures in `docs/orchestrator.md`, "Driver gains"); the
+paper's gains are not given. The car lags where it runs at full pedal: with the 2.7 kg m2 flywheel a
+downshift makes the engine spin its flywheel up, which costs this car acceleration.
 
 **Fuel economy level** ({dyn['fuel_economy_km_per_l']:.1f} against 13.4 / 15.3 km/l). It is set by
 the engine map at the low loads of ECE-15, not by the schedule: while the engine delivers power its
 mean BSFC is {dyn['mean_bsfc_g_per_kWh']:.0f} g/kWh (dynamic) and {eco['mean_bsfc_g_per_kWh']:.0f} g/kWh
 (economy), against the ADVISOR FC_CI54 map's best {bsfc:.0f} g/kWh at {bsfc_rpm:.0f} rpm and
-{bsfc_nm:.0f} N m; {dyn['fuel_at_standstill_pct']:.1f} % of the fuel is burnt at standstill (idle,
-0.28 g/s at 800 rpm). The paper's 13.4 km/l would need a mean BSFC of about {needed_bsfc:.0f} g/kWh
+{bsfc_nm:.0f} N m; {dyn['fuel_at_standstill_pct']:.1f} % of the fuel is burnt at standstill (idle: the
+map's zero-torque fuel flow is {idle_fuel:.2f} g/s at {idle_rpm:.0f} rpm). The paper's 13.4 km/l would need a mean BSFC of about {needed_bsfc:.0f} g/kWh
 for the same engine work; its engine map ("dynamometer test") is not given. The heavy flywheel is
 not the cause: with J_e = {light['engine_inertia_kg_m2']:g} kg m2 (designs redone for that car) the
 fuel economy is {light['dynamic']['fuel_economy_km_per_l']:.2f} / {light['economy']['fuel_economy_km_per_l']:.2f} km/l.
