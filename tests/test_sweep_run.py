@@ -204,3 +204,21 @@ def test_by_default_the_sweep_starts_a_quiet_local_cluster_of_its_own(tmp_path, 
     assert [line.split(" failed")[0] for line in lines[1:]] == ["[1/2] 1 ok, 0", "[2/2] 2 ok, 0"]  # no Dask log
     assert captured.out == f"2 ok and 0 failed of 2 runs (0 finished before); table {tmp_path / 'out' / 'runs.parquet'}\n"
     assert "DASK_LOGGING__DISTRIBUTED" not in os.environ
+
+
+def test_ctrl_c_stops_the_sweep_and_its_local_cluster_without_tracebacks(tmp_path):
+    (tmp_path / "study.toml").write_text('[grid]\n"body.mass_kg" = [1000.0, 1100.0, 1200.0, 1300.0]\n')
+    path = tmp_path / "out" / "runs.parquet"
+    process = subprocess.Popen([str(DRIVELINE), "sweep", str(tmp_path / "study.toml"), "--out", str(tmp_path / "out"),
+                                "--workers", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                               start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not path.exists():
+        assert process.poll() is None and time.monotonic() < deadline, process.stderr.read().decode()
+        time.sleep(0.02)
+    os.killpg(process.pid, signal.SIGINT)  # what a terminal sends its foreground process group
+    err = process.communicate(timeout=60)[1].decode()
+    assert process.returncode == 130
+    assert err.rstrip().endswith("driveline sweep: interrupted (SIGINT)") and "Traceback" not in err
+    rows = pd.read_parquet(path)
+    assert 1 <= len(rows) < 4 and (rows["status"] == "ok").all()  # an interrupted run is no failed row

@@ -16,6 +16,7 @@ import json
 import logging
 import math
 import os
+import signal
 import sys
 import time as clock
 import urllib.request
@@ -27,7 +28,7 @@ from pathlib import Path
 from typing import TextIO
 
 import dask
-from distributed import Client, Future, KilledWorker, LocalCluster, wait
+from distributed import Client, Future, KilledWorker, LocalCluster, WorkerPlugin, wait
 
 from orchestrator.atomic import write_text
 from orchestrator.sweep.file import FMU_PREFIX, Sweep
@@ -37,8 +38,9 @@ from orchestrator.sweep.task import Outcome, execute, one_line
 
 LOCAL_CONFIG = {"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0,
                 "distributed.worker.daemon": False}
-#: the workers' and the scheduler's own log: a dying worker is a failed row here, not a log message
+#: Dask's own log, in this process and in local workers (see ``_quiet``)
 QUIET = {"DASK_LOGGING__DISTRIBUTED": "critical"}
+QUIET_LOGGERS = ("distributed", "tornado")
 CRASHED = ("the worker process died during the run: a crash (segmentation fault, abort or exit) in the native "
            "code of one of its FMUs: {fmus}")
 CONNECT_TIMEOUT_S = 10.0
@@ -96,38 +98,50 @@ def run_sweep(sweep: Sweep, out: str | Path, workers: int | None = None, schedul
 @contextmanager
 def connect(workers: int | None, scheduler: str | None) -> Iterator[Client]:
     """A client of the cluster at ``scheduler``, or of a local cluster of ``workers`` processes (default: cores)."""
-    if scheduler:
-        try:
-            client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
-        except (OSError, ValueError) as error:
-            raise ValueError(f"no Dask scheduler answers at {scheduler} ({error}); start one (docs/sweeps.md) "
-                             "or run on a local cluster") from None
-        with client:
-            yield client
-        return
-    with dask.config.set(LOCAL_CONFIG), _quiet():
-        with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                          host="127.0.0.1", dashboard_address=":0") as cluster, \
-                Client(cluster) as client:
+    with _quiet():
+        if scheduler:
+            try:
+                client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+            except (OSError, ValueError) as error:
+                raise ValueError(f"no Dask scheduler answers at {scheduler} ({error}); start one (docs/sweeps.md) "
+                                 "or run on a local cluster") from None
+            with client:
+                yield client
+            return
+        with dask.config.set(LOCAL_CONFIG), LocalCluster(
+                n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                dashboard_address=":0") as cluster, Client(cluster) as client:
+            client.register_plugin(LeaveInterruptsToTheSweep())
             yield client
 
 
 @contextmanager
 def _quiet() -> Iterator[None]:
-    """Dask's log silenced in this process and in the worker processes it starts (they read the environment)."""
-    logger = logging.getLogger("distributed")
-    level, saved = logger.level, {name: os.environ.get(name) for name in QUIET}
-    logger.setLevel(logging.CRITICAL)
+    """Dask's log silenced here and in the local worker processes (they read the environment): a dying worker
+    is a failed row, and an interrupted client's callbacks that fail as it closes are no news."""
+    loggers = [logging.getLogger(name) for name in QUIET_LOGGERS]
+    levels, saved = [logger.level for logger in loggers], {name: os.environ.get(name) for name in QUIET}
+    for logger in loggers:
+        logger.setLevel(logging.CRITICAL)
     os.environ.update(QUIET)
     try:
         yield
     finally:
-        logger.setLevel(level)
+        for logger, level in zip(loggers, levels):
+            logger.setLevel(level)
         for name, value in saved.items():
             if value is None:
                 os.environ.pop(name)
             else:
                 os.environ[name] = value
+
+
+class LeaveInterruptsToTheSweep(WorkerPlugin):
+    """Local workers ignore Ctrl-C, which the sweep gets too and answers by closing them (else each prints
+    a traceback)."""
+
+    def setup(self, worker) -> None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _dashboard(client: Client) -> str | None:
