@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
+import re
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 import scipy.io
 
@@ -56,13 +58,35 @@ def test_chart_prints_the_state_machine(capsys):
     assert text.startswith("stateDiagram-v2") and "upshift_pending" in text
 
 
-def test_export_reproduces_the_checked_in_fmus_byte_for_byte(tmp_path):
+def compiler(binary: bytes) -> list[bytes]:
+    """The compiler identifications gcc writes into a shared object's .comment section."""
+    return re.findall(rb"GCC: \([^\x00]*", binary)
+
+
+def test_export_reproduces_the_checked_in_fmus(tmp_path):
+    """What is reproducible across compilers (model description, sources, build description)
+    byte for byte; the binary byte for byte when the host's gcc is the one that built the shipped
+    one, else by behaviour: both FMUs simulated alike (fmpy, start values, 1 s)."""
+    from fmpy import simulate_fmu
+
     assert main(["export", "--out", str(tmp_path)]) == 0  # FMI 2.0 in fmus/, FMI 3.0 in fmus/fmi3/
     for name in ("Engine.fmu", "TorqueConverter.fmu", "Vehicle.fmu", "fmi3/Engine.fmu",
                  "fmi3/TorqueConverter.fmu", "fmi3/Vehicle.fmu", "swap/SimpleEngine.fmu", "fmi3/swap/SimpleEngine.fmu"):
-        ours = hashlib.sha256((tmp_path / name).read_bytes()).hexdigest()
-        shipped = hashlib.sha256((ROOT / "fmus" / name).read_bytes()).hexdigest()
-        assert ours == shipped, f"fmus/{name} is stale: run 'driveline export'"
+        with zipfile.ZipFile(tmp_path / name) as ours, zipfile.ZipFile(ROOT / "fmus" / name) as shipped:
+            assert sorted(ours.namelist()) == sorted(shipped.namelist()), f"fmus/{name} is stale: run 'driveline export'"
+            binaries = [n for n in ours.namelist() if n.startswith("binaries/") and not n.endswith("/")]
+            assert binaries and "modelDescription.xml" in ours.namelist()
+            for member in ours.namelist():
+                if member not in binaries:
+                    assert ours.read(member) == shipped.read(member), f"fmus/{name}: {member} is stale: run 'driveline export'"
+            same_compiler = all(compiler(ours.read(b)) == compiler(shipped.read(b)) != [] for b in binaries)
+            if same_compiler:
+                assert all(ours.read(b) == shipped.read(b) for b in binaries), f"fmus/{name}: binary is stale"
+        if not same_compiler:
+            a, b = (simulate_fmu(str(path), stop_time=1.0, output_interval=0.1)
+                    for path in (tmp_path / name, ROOT / "fmus" / name))
+            for field in a.dtype.names:
+                np.testing.assert_allclose(a[field], b[field], rtol=1e-12, atol=1e-12, err_msg=f"{name}: {field}")
 
 
 def test_bench_reports_both_loops(capsys):

@@ -347,11 +347,7 @@ def test_slave_reports_fmi3_errors_by_component_and_variable():
         vehicle.terminate()
 
 
-def test_engine_rebuilt_from_its_fmi3_sources_gives_same_outputs(tmp_path):
-    import shutil
-
-    if shutil.which("cmake") is None:
-        pytest.skip("cmake is not installed: fmpy.build.build_platform_binary needs it to rebuild from sources/")
+def test_engine_rebuilt_from_its_fmi3_sources_gives_same_outputs(cmake_on_path, tmp_path):
     from fmpy.build import build_platform_binary
     from fmpy.util import create_zip_archive
 

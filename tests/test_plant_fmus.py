@@ -1027,9 +1027,7 @@ def test_fmu_carries_its_sources(name):
     assert sorted(md.buildConfigurations[0].sourceFileSets[0].sourceFiles) == sorted(built)
 
 
-def test_engine_rebuilt_from_sources_gives_same_outputs(tmp_path, unzipped):
-    if shutil.which("cmake") is None:
-        pytest.skip("cmake is not installed: fmpy.build.build_platform_binary needs it to rebuild from sources/")
+def test_engine_rebuilt_from_sources_gives_same_outputs(cmake_on_path, tmp_path, unzipped):
     from fmpy.build import build_platform_binary
     from fmpy.util import create_zip_archive
 
