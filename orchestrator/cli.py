@@ -4,7 +4,9 @@ simulate any FMU or SSP, describe an FMU, export the plant as SSP."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import signal
 import sys
 import warnings
@@ -129,9 +131,11 @@ def command_validate(args: argparse.Namespace) -> int:
 
 def command_chart(args: argparse.Namespace) -> int:
     from orchestrator.control import ShiftController
-    from orchestrator.schedules import load_schedule
+    from orchestrator.schedules.design import schedule_for
+    from orchestrator.vehicles import load_vehicle
 
-    print(ShiftController(load_schedule(args.schedule)).mermaid())
+    vehicle = load_vehicle(args.vehicle)
+    print(ShiftController.mermaid(schedule_for(vehicle, args.schedule)))
     return 0
 
 
@@ -317,6 +321,24 @@ def command_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_plot(args: argparse.Namespace) -> int:
+    from orchestrator.outputs import check_target
+    from orchestrator.plots import drive_cycle_figure, has_drive_cycle, save_figure, signals_figure
+    from orchestrator.results import read_result
+
+    path = Path(args.result)
+    out = check_target(args.out or path.with_suffix(".png").name, kind="file")
+    try:
+        result = read_result(path)
+    except (OSError, KeyError) as error:
+        raise ValueError(f"{path}: cannot read this result: {error}") from None
+    names = [n.strip() for n in args.signals.split(",") if n.strip()] if args.signals else None
+    figure = (drive_cycle_figure(result) if names is None and has_drive_cycle(result)
+              else signals_figure(result, names))
+    print(f"wrote {save_figure(figure, out)}")
+    return 0
+
+
 def command_info(args: argparse.Namespace) -> int:
     from orchestrator.fmi.info import describe_fmu
 
@@ -334,10 +356,30 @@ def command_ssp_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _subparser_class() -> type[argparse.ArgumentParser]:
+    """Sub-command parsers that show defaults too."""
+    class Parser(argparse.ArgumentParser):
+        def __init__(self, *args, **kwargs):
+            kwargs.setdefault("formatter_class", _HelpFormatter)
+            super().__init__(*args, **kwargs)
+    return Parser
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Help that shows each option's default, unless the text already says it or there is none."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, [], argparse.SUPPRESS) or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
+
+
 def parser() -> argparse.ArgumentParser:
-    main = argparse.ArgumentParser(prog="driveline", description=__doc__)
+    main = argparse.ArgumentParser(prog="driveline", description=__doc__, formatter_class=_HelpFormatter)
     main.add_argument("--version", action="version", version=f"driveline {orchestrator.__version__}")
-    commands = main.add_subparsers(dest="command", required=True)
+    main.add_argument("--quiet", "-q", action="store_true", help="print nothing but warnings and errors")
+    commands = main.add_subparsers(dest="command", required=True, parser_class=_subparser_class())
 
     run = commands.add_parser("run", help="drive a cycle with the car in co-simulation")
     run.add_argument("--cycle", help=f"cycle name ({', '.join(CYCLE_NAMES)}) or CSV file with columns "
@@ -352,8 +394,8 @@ def parser() -> argparse.ArgumentParser:
                      help="replace a plant FMU (engine, converter, vehicle)")
     run.add_argument("--out", default="out", help="folder for results and plots")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    run.add_argument("--inputs", metavar="FILE.csv", help="open loop: play throttle and brake traces (columns "
-                     "time_s,throttle_pct,brake in s, %%, lbf ft; or passing_manoeuvre) instead of a cycle")
+    run.add_argument("--inputs", metavar="FILE.csv", help="open loop: play throttle and brake traces instead of a "
+                     "cycle: columns time_s (s), throttle_pct (%%), brake (lbf ft), or the shipped passing_manoeuvre")
     run.add_argument("--reference", action="store_true",
                      help="the monolithic reference plant (one ODE, solve_ivp) instead of the FMUs")
     run.add_argument("--system", metavar="FILE.toml", help="run this system file (components, connections; "
@@ -398,7 +440,9 @@ def parser() -> argparse.ArgumentParser:
     validate.set_defaults(handler=command_validate)
 
     chart = commands.add_parser("chart", help="print the shift controller's state machine (Mermaid)")
-    chart.add_argument("--schedule", default=RunConfig.schedule, help="shift schedule name or TOML file")
+    chart.add_argument("--schedule", default=RunConfig.schedule, help="the schedule noted on the chart: "
+                       "default (the vehicle's own), a built-in name, a file, or a design method")
+    chart.add_argument("--vehicle", default=RunConfig.vehicle, help="vehicle name or TOML file")
     chart.set_defaults(handler=command_chart)
 
     design = commands.add_parser("design", help="design a shift schedule (paper III.A dynamic, III.B economy)")
@@ -486,6 +530,14 @@ def parser() -> argparse.ArgumentParser:
                           help="stop the run when one FMU call takes longer than this (default: no limit)")
     simulate.set_defaults(handler=command_simulate)
 
+    plot = commands.add_parser("plot", help="plot a result file (CSV, Parquet, MAT): the drive-cycle panels, or "
+                               "the signals named")
+    plot.add_argument("result", help="a result file written by driveline, or any CSV/MAT with a time column")
+    plot.add_argument("--signals", metavar="A,B,...", help="the signals to plot, one panel each (default: the "
+                      "drive-cycle panels if the result has them, else every signal)")
+    plot.add_argument("--out", metavar="FILE.png", help="the figure (default: <result>.png in the current folder)")
+    plot.set_defaults(handler=command_plot)
+
     info = commands.add_parser("info", help="print an FMU's interface: version, tool, capabilities, variables")
     info.add_argument("fmu", help="an .fmu file")
     info.add_argument("--all", action="store_true", help="list every variable, not only inputs and outputs")
@@ -504,13 +556,19 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     warnings.formatwarning = lambda message, *_: f"driveline {args.command}: warning: {message}\n"
+    from orchestrator import experiment
     from orchestrator.contained import terminate_as_interrupt
     from orchestrator.fmi import FmuSlave
 
     FmuSlave.strict = getattr(args, "strict", False)
+    experiment.show_progress = False if args.quiet else None
     previous = signal.signal(signal.SIGTERM, terminate_as_interrupt)
     try:
-        return args.handler(args)
+        with contextlib.redirect_stdout(open(os.devnull, "w")) if args.quiet else contextlib.nullcontext():
+            return args.handler(args)
+    except BrokenPipeError:  # the reader went away (| head): stop writing, quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except KeyboardInterrupt as interrupt:
         number = getattr(interrupt, "signal_number", signal.SIGINT)
         text = str(interrupt) if interrupt.args else f"interrupted ({signal.Signals(number).name})"

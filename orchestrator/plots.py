@@ -14,6 +14,7 @@ from pathlib import Path
 import pandas as pd
 
 from orchestrator.atomic import atomic_write
+from orchestrator.names import did_you_mean
 from orchestrator.results import Result
 from orchestrator.units import KMH_PER_MS, RPM_PER_RAD_S
 
@@ -86,6 +87,32 @@ def drive_cycle_figure(result: Result, title: str | None = None):
     return figure
 
 
+def signals_figure(result: Result, names: list[str] | None = None, title: str | None = None):
+    """One panel per signal of ``result`` (default: all), in its own unit, over a shared time axis."""
+    from matplotlib.figure import Figure
+
+    names = [n for n in result.signals.columns if n != "time"] if names is None else names
+    unknown = [n for n in names if n not in result.signals.columns]
+    if unknown:
+        raise ValueError(f"no signal {unknown[0]!r} in the result" + did_you_mean(unknown[0], result.signals.columns,
+                                                                              "signals"))
+    figure = Figure(figsize=(9, 1.8 * len(names) + 0.8), layout="constrained")
+    axes = figure.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
+    time = result.signals["time"].to_numpy()
+    for ax, name in zip(axes, names):
+        ax.plot(time, result.signals[name].to_numpy(), linewidth=1.0)
+        ax.set_ylabel(f"{name} ({result.units.get(name, '?')})", fontsize="small")
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    figure.suptitle(title if title is not None else run_title(result))
+    return figure
+
+
+def has_drive_cycle(result: Result) -> bool:
+    """Whether ``result`` has the car's signals the drive-cycle panels show."""
+    return _has_all(result, _PANELS[0])
+
+
 def plot_drive_cycle(result: Result, out_dir: str | Path) -> list[Path]:
     """Write one PNG per drive-cycle panel whose signals are in ``result``; return their paths."""
     from matplotlib.figure import Figure
@@ -132,6 +159,11 @@ def _draw(left, signals: pd.DataFrame, panel: _Panel, title: bool) -> None:
         right.set_ylabel(panel.right)
     if len(lines) > 1:
         left.legend(handles=lines, loc="upper left", bbox_to_anchor=(1.08 if right else 1.0, 1.0), fontsize="small")
+
+
+def save_figure(figure, path: str | Path) -> Path:
+    """Write ``figure`` as PNG to ``path`` atomically."""
+    return _save(figure, Path(path))
 
 
 def _save(figure, path: Path) -> Path:

@@ -58,6 +58,7 @@ class SignalComparison:
     baseline: np.ndarray  # interpolated onto ``time``
     lower: np.ndarray  # tolerance tube
     upper: np.ndarray
+    unit: str = ""  # the result's unit of the signal, where it says one
 
     @property
     def error(self) -> np.ndarray:
@@ -154,7 +155,8 @@ def compare(result: Result, baseline: Result, tolerance: Tolerance = Tolerance()
         b_values = _values(baseline, b_signal, b_name)
         interpolate = held if r_signal in hold else np.interp
         lower, upper = tube(t, b_time, b_values, tolerance, interpolate)
-        signals.append(SignalComparison(r_signal, b_signal, t, values, interpolate(t, b_time, b_values), lower, upper))
+        signals.append(SignalComparison(r_signal, b_signal, t, values, interpolate(t, b_time, b_values), lower, upper,
+                                        result.units.get(r_signal, "")))
     problems = () if allow_partial else _coverage_problems(result, r_time, b_time, tolerance.time_tol, names)
     return Comparison(r_name, b_name, tolerance, tuple(signals), problems)
 
@@ -281,10 +283,11 @@ def plot_comparison(comparison: Comparison, out_dir: str | Path) -> list[Path]:
         bad = s.failed
         if np.any(bad):
             top.plot(s.time[bad], s.values[bad], "rx", label="outside tolerance")
-        top.set(title=f"{s.name}: {'pass' if s.passed else 'FAIL'}", ylabel=s.name)
+        unit = f" ({s.unit})" if s.unit else ""
+        top.set(title=f"{s.name}: {'pass' if s.passed else 'FAIL'}", ylabel=f"{s.name}{unit}")
         top.legend(loc="best")
         bottom.plot(s.time, s.error, color="C3")
-        bottom.set(xlabel="time (s)", ylabel="result - baseline")
+        bottom.set(xlabel="time (s)", ylabel=f"result - baseline{unit}")
         for axes in (top, bottom):
             axes.grid(True, alpha=0.3)
         path = out_dir / f"{re.sub(r'[^A-Za-z0-9_.-]+', '_', s.name)}.png"

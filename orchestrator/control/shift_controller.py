@@ -37,6 +37,7 @@ from typing import NamedTuple
 
 from orchestrator.component import Port, PythonBlock
 from orchestrator.schedules.schedule import ShiftSchedule
+from orchestrator.units import KMH_PER_MS
 
 STATES = ("steady", "upshift_pending", "downshift_pending")
 _TIME_TOLERANCE = 1e-9  # s, so that summed step sizes reach the debounce time
@@ -269,9 +270,19 @@ class ShiftController(PythonBlock):
         return TRANSITIONS
 
     @staticmethod
-    def mermaid() -> str:
-        """The chart as a Mermaid ``stateDiagram-v2`` (paste into Markdown to draw it)."""
+    def mermaid(schedule: ShiftSchedule | None = None) -> str:
+        """The chart as a Mermaid ``stateDiagram-v2`` (paste into Markdown to draw it).
+
+        With ``schedule``, a note gives the lines the guards compare with, at 0 and 100 % pedal.
+        """
         lines = ["stateDiagram-v2", "    [*] --> steady : n = initial gear"]
         for t in TRANSITIONS:
             lines.append(f"    {t.source} --> {t.target} : {t.label}")
+        if schedule is not None:
+            lines += ["    note right of steady", f"        schedule {schedule.name}: km/h at pedal 0 / 100 %"]
+            for i in range(schedule.gears - 1):
+                up, down = schedule.upshift[i, 0] * KMH_PER_MS, schedule.downshift[i, 0] * KMH_PER_MS
+                lines.append(f"        {i + 1} to {i + 2} above {up[0]:.1f} / {up[-1]:.1f}, "
+                             f"{i + 2} to {i + 1} below {down[0]:.1f} / {down[-1]:.1f}")
+            lines.append("    end note")
         return "\n".join(lines)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from fmpy import read_model_description
+from fmpy import supported_platforms as platforms
 
 from orchestrator.fmi.archive import check_archive
 from orchestrator.fmi.description import check_description
@@ -26,6 +27,9 @@ def describe_fmu(path: str | Path, all_variables: bool = False) -> str:
     lines += [f"  {label:<16} {value}" for label, value in (
         ("description", md.description), ("generation tool", md.generationTool),
         ("GUID" if md.fmiVersion.startswith("2.") else "token", md.guid),  # fmpy keeps FMI 3's token in guid
+        ("generation date", md.generationDateAndTime),
+        ("platforms", ", ".join(platforms(str(path)))),
+        ("states", f"{md.numberOfContinuousStates} continuous, {md.numberOfEventIndicators} event indicators"),
     ) if value]
     for kind, interface in (("co-simulation", md.coSimulation), ("model exchange", md.modelExchange)):
         if interface is not None:
