@@ -15,6 +15,7 @@ The temporary folder, with the FMUs' extracted files, is removed in every case.
 from __future__ import annotations
 
 import faulthandler
+import gc
 import multiprocessing
 import os
 import re
@@ -63,7 +64,9 @@ def run_contained(task: Callable[..., T], *args: Any, call_timeout_s: float | No
     watch = _Watch(folder, call_timeout_s)
     try:
         with _signals_raise_interrupt():
+            gc.freeze()  # the child's collector then leaves the parent's objects (and their pages) alone
             child.start()
+            gc.unfreeze()
             sender.close()
             return watch.until_answered(child, receiver)
     finally:
