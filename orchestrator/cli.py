@@ -426,7 +426,8 @@ def parser() -> argparse.ArgumentParser:
         "passes if within max(abs_tol, rel_tol*|baseline|) of the baseline anywhere within +-time_tol.")
     validate.add_argument("result", help="result file to check")
     validate.add_argument("baseline", help="baseline file to check against")
-    validate.add_argument("--abs-tol", type=float, default=0.0, help="absolute tolerance, signal units (default 0)")
+    validate.add_argument("--abs-tol", type=float, help="absolute tolerance in signal units, for every signal "
+                          "(default: by each signal's unit: m/s 0.05, rad/s 1, N.m 2, kg 1e-4, 1 0.01; docs/validation.md)")
     validate.add_argument("--rel-tol", type=float, default=0.0, help="relative tolerance, 1 (default 0)")
     validate.add_argument("--time-tol", type=float, default=0.0, help="time tolerance, s (default 0)")
     validate.add_argument("--signals", metavar="MAP", help="result_name=baseline_name,... or a TOML/JSON file "

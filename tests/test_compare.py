@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pandas as pd
@@ -195,3 +196,22 @@ def test_unreadable_files_and_bad_options(files, capsys):
         capsys, files / "result.csv", files / "baseline.csv", "--abs-tol", "-1")
     with pytest.raises(ComparisonError, match="time_tol"):
         Tolerance(time_tol=float("nan"))
+
+
+def test_without_an_absolute_tolerance_each_signal_gets_its_units(tmp_path, capsys):
+    from orchestrator.analysis.compare import ABS_TOL_BY_UNIT
+    from orchestrator.results import Result
+
+    time = np.linspace(0.0, 10.0, 101)
+    units = {"vehicle.speed": "m/s", "engine.brakeTorque": "N.m"}
+    baseline = Result(pd.DataFrame({"time": time, "vehicle.speed": time, "engine.brakeTorque": 100 + time}), units)
+    result = Result(pd.DataFrame({"time": time, "vehicle.speed": time + 0.03,  # 0.03 m/s, under 0.05
+                                  "engine.brakeTorque": 101.5 + time}), units)  # 1.5 N.m, under 2
+    baseline.write_csv(tmp_path / "b.csv")
+    result.write_csv(tmp_path / "r.csv")
+    assert ABS_TOL_BY_UNIT["m/s"] == 0.05 and ABS_TOL_BY_UNIT["N.m"] == 2.0
+    assert main(["validate", str(tmp_path / "r.csv"), str(tmp_path / "b.csv")]) == 0
+    assert "abs_tol by unit" in capsys.readouterr().out
+    assert main(["validate", str(tmp_path / "r.csv"), str(tmp_path / "b.csv"), "--abs-tol", "0.05"]) == 1
+    out = capsys.readouterr().out
+    assert re.search(r"engine\.brakeTorque .*FAIL", out) and re.search(r"vehicle\.speed .*pass", out)

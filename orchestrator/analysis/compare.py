@@ -20,7 +20,7 @@ import math
 import re
 import tomllib
 from collections.abc import Collection, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -32,19 +32,36 @@ class ComparisonError(ValueError):
     """The two results cannot be compared; the message names the file and signal."""
 
 
+#: absolute tolerance by unit where none is given: about ten times what a 10 ms co-simulation
+#: leaves against the monolithic reference on ECE-15 (docs/validation.md)
+ABS_TOL_BY_UNIT = {"m/s": 0.05, "km/h": 0.18, "mph": 0.11, "rad/s": 1.0, "rpm": 10.0, "N.m": 2.0, "lbf.ft": 1.5,
+                   "N": 20.0, "W": 200.0, "kW": 0.2, "kg": 1e-4, "g": 0.1, "kg/s": 1e-4, "g/s": 0.1, "m": 0.5,
+                   "m/s2": 0.1, "1": 0.01, "%": 1.0}
+
+
 @dataclass(frozen=True)
 class Tolerance:
-    """Absolute (signal units), relative (1) and time (s) tolerances; all >= 0."""
+    """Absolute (signal units), relative (1) and time (s) tolerances; all >= 0.
 
-    abs_tol: float = 0.0
+    ``abs_tol = None`` takes each signal's from ``ABS_TOL_BY_UNIT`` by its unit (0, exact, for a
+    unit the table lacks), so that one number does not serve N m and m/s alike.
+    """
+
+    abs_tol: float | None = 0.0
     rel_tol: float = 0.0
     time_tol: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("abs_tol", "rel_tol", "time_tol"):
             value = getattr(self, name)
+            if value is None and name == "abs_tol":
+                continue
             if not (math.isfinite(value) and value >= 0):
                 raise ComparisonError(f"{name} must be a finite number >= 0, got {value!r}")
+
+    def for_unit(self, unit: str) -> Tolerance:
+        """This tolerance with the absolute one of ``unit`` where none was given."""
+        return self if self.abs_tol is not None else replace(self, abs_tol=ABS_TOL_BY_UNIT.get(unit, 0.0))
 
 
 @dataclass(frozen=True)
@@ -154,7 +171,7 @@ def compare(result: Result, baseline: Result, tolerance: Tolerance = Tolerance()
         values = _values(result, r_signal, r_name)[inside]
         b_values = _values(baseline, b_signal, b_name)
         interpolate = held if r_signal in hold else np.interp
-        lower, upper = tube(t, b_time, b_values, tolerance, interpolate)
+        lower, upper = tube(t, b_time, b_values, tolerance.for_unit(result.units.get(r_signal, "")), interpolate)
         signals.append(SignalComparison(r_signal, b_signal, t, values, interpolate(t, b_time, b_values), lower, upper,
                                         result.units.get(r_signal, "")))
     problems = () if allow_partial else _coverage_problems(result, r_time, b_time, tolerance.time_tol, names)
@@ -261,8 +278,9 @@ def format_table(comparison: Comparison) -> str:
     tol = comparison.tolerance
     lines += [f"FAIL: {problem}" for problem in comparison.problems]
     verdict = "PASS" if comparison.passed else "FAIL"
+    absolute = "by unit (m/s 0.05, rad/s 1, N.m 2, ...)" if tol.abs_tol is None else f"{tol.abs_tol:g}"
     lines.append(f"{verdict}: {sum(s.passed for s in comparison.signals)}/{len(comparison.signals)} signals within "
-                 f"abs_tol {tol.abs_tol:g}, rel_tol {tol.rel_tol:g}, time_tol {tol.time_tol:g} s")
+                 f"abs_tol {absolute}, rel_tol {tol.rel_tol:g}, time_tol {tol.time_tol:g} s")
     return "\n".join(lines)
 
 
