@@ -55,6 +55,7 @@ def command_run(args: argparse.Namespace) -> int:
     from orchestrator.metrics import format_table, shift_times
     from orchestrator.outputs import check_target, staged_folder
     from orchestrator.run import run_cycle, run_system_file
+    from orchestrator.vehicles import load_vehicle
 
     _refuse_options_that_do_not_apply(args)
     config = RunConfig(vehicle=args.vehicle, cycle=args.cycle or RunConfig.cycle, schedule=args.schedule,
@@ -68,8 +69,9 @@ def command_run(args: argparse.Namespace) -> int:
         output = run_contained(task, *task_args, call_timeout_s=args.fmu_timeout)
     except SimulationError as error:
         raise _partial_written(error, out_dir) from None
+    units = args.units or load_vehicle(args.vehicle).data.get("display_units", "si")
     with staged_folder(out_dir) as staging:
-        written = output.save(staging, plots=not args.no_plots)
+        written = output.save(staging, plots=not args.no_plots, units=units)
     result = output.result
     plant = "monolithic reference" if config.reference else "co-simulation"
     if args.system:
@@ -333,7 +335,7 @@ def command_plot(args: argparse.Namespace) -> int:
     except (OSError, KeyError) as error:
         raise ValueError(f"{path}: cannot read this result: {error}") from None
     names = [n.strip() for n in args.signals.split(",") if n.strip()] if args.signals else None
-    figure = (drive_cycle_figure(result) if names is None and has_drive_cycle(result)
+    figure = (drive_cycle_figure(result, units=args.units) if names is None and has_drive_cycle(result)
               else signals_figure(result, names))
     print(f"wrote {save_figure(figure, out)}")
     return 0
@@ -394,6 +396,8 @@ def parser() -> argparse.ArgumentParser:
                      help="replace a plant FMU (engine, converter, vehicle)")
     run.add_argument("--out", default="out", help="folder for results and plots")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.add_argument("--units", choices=("si", "us"), help="speeds in the plots in km/h (si) or mph (us) "
+                     "(default: the vehicle's display_units, else si)")
     run.add_argument("--inputs", metavar="FILE.csv", help="open loop: play throttle and brake traces instead of a "
                      "cycle: columns time_s (s), throttle_pct (%%), brake (lbf ft), or the shipped passing_manoeuvre")
     run.add_argument("--reference", action="store_true",
@@ -537,6 +541,7 @@ def parser() -> argparse.ArgumentParser:
     plot.add_argument("--signals", metavar="A,B,...", help="the signals to plot, one panel each (default: the "
                       "drive-cycle panels if the result has them, else every signal)")
     plot.add_argument("--out", metavar="FILE.png", help="the figure (default: <result>.png in the current folder)")
+    plot.add_argument("--units", choices=("si", "us"), default="si", help="speeds in km/h (si) or mph (us)")
     plot.set_defaults(handler=command_plot)
 
     info = commands.add_parser("info", help="print an FMU's interface: version, tool, capabilities, variables")

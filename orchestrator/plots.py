@@ -16,7 +16,7 @@ import pandas as pd
 from orchestrator.atomic import atomic_write
 from orchestrator.names import did_you_mean
 from orchestrator.results import Result
-from orchestrator.units import KMH_PER_MS, RPM_PER_RAD_S
+from orchestrator.units import KMH_PER_MS, MS_PER_MPH, RPM_PER_RAD_S
 
 
 @dataclass(frozen=True)
@@ -40,44 +40,61 @@ class _Panel:
     curves: tuple[_Curve, ...]
     right: str = ""
     integer: bool = False  # an axis of whole numbers (the gear)
+    nonzero: bool = False  # left out when all its signals are zero (a car without a fuel map)
 
 
-_PANELS = (
-    _Panel("speed.png", "Vehicle speed", "speed (km/h)", (
-        _Curve("cycle.speed", "reference", KMH_PER_MS),
-        _Curve("vehicle.speed", "vehicle", KMH_PER_MS),
-    )),
-    _Panel("speed_error.png", "Speed error, vehicle - reference", "error (km/h)", (
-        _Curve("vehicle.speed", "error", KMH_PER_MS, minus="cycle.speed"),
-    )),
+#: how vehicle speeds are shown: ``si`` in km/h, ``us`` in mph (the MathWorks car's own)
+SPEED_UNITS = {"si": ("km/h", KMH_PER_MS), "us": ("mph", 1 / MS_PER_MPH)}
+
+
+def _panels(units: str = "si") -> tuple[_Panel, ...]:
+    """The drive-cycle panels, speeds in ``units``."""
+    if units not in SPEED_UNITS:
+        raise ValueError(f"units must be one of {', '.join(SPEED_UNITS)}, not {units!r}")
+    name, scale = SPEED_UNITS[units]
+    return (
+        _Panel("speed.png", "Vehicle speed", f"speed ({name})", (
+            _Curve("cycle.speed", "reference", scale),
+            _Curve("vehicle.speed", "vehicle", scale),
+        )),
+        _Panel("speed_error.png", "Speed error, vehicle - reference", f"error ({name})", (
+            _Curve("vehicle.speed", "error", scale, minus="cycle.speed"),
+        )),
+        *_OTHER_PANELS,
+    )
+
+
+_OTHER_PANELS = (
     _Panel("gear.png", "Gear", "gear", (_Curve("shift.gear", "gear", step=True),), integer=True),
     _Panel("engine_speed.png", "Engine speed", "engine speed (rpm)", (
         _Curve("engine.speed", "engine", RPM_PER_RAD_S),
     )),
     _Panel("pedal_brake.png", "Pedal and brake", "pedal (%)", (
         _Curve("driver.pedal", "pedal", 100.0),
+        _Curve("inputs.pedal", "throttle", 100.0),  # an open-loop run's played trace
         _Curve("driver.brakeForce", "brake force", 1e-3, right=True),
     ), right="brake force (kN)"),
     _Panel("fuel.png", "Fuel", "fuel mass flow (g/s)", (
         _Curve("engine.fuelMassFlow", "mass flow", 1e3),
         _Curve("engine.fuelMass", "fuel used", 1e3, right=True),
-    ), right="fuel used (g)"),
+    ), right="fuel used (g)", nonzero=True),
 )
 
 
 def run_title(result: Result) -> str:
     """``paper car on ECE-15, schedule default`` from the result's metadata (what is known of it)."""
     run = result.metadata.get("run", {})
-    parts = [f"{run['vehicle']} car" if run.get("vehicle") else "", f"on {run['cycle']}" if run.get("cycle") else "",
+    driving = f"playing {run['inputs']}" if run.get("inputs") else f"on {run['cycle']}" if run.get("cycle") else ""
+    parts = [f"{run['vehicle']} car" if run.get("vehicle") else "", driving,
              f"schedule {result.metadata['schedule']}" if result.metadata.get("schedule") else ""]
     return " ".join(part for part in parts[:2] if part) + (f", {parts[2]}" if parts[2] else "")
 
 
-def drive_cycle_figure(result: Result, title: str | None = None):
+def drive_cycle_figure(result: Result, title: str | None = None, units: str = "si"):
     """One matplotlib ``Figure``: every panel the result has signals for, over a shared time axis."""
     from matplotlib.figure import Figure
 
-    panels = [panel for panel in _PANELS if _has_all(result, panel)]
+    panels = [panel for panel in _panels(units) if _has_all(result, panel)]
     figure = Figure(figsize=(9, 2.2 * len(panels) + 0.6), layout="constrained")
     axes = figure.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
     for ax, panel in zip(axes, panels):
@@ -110,16 +127,22 @@ def signals_figure(result: Result, names: list[str] | None = None, title: str | 
 
 def has_drive_cycle(result: Result) -> bool:
     """Whether ``result`` has the car's signals the drive-cycle panels show."""
-    return _has_all(result, _PANELS[0])
+    return _has_all(result, _panels()[0])
 
 
-def plot_drive_cycle(result: Result, out_dir: str | Path) -> list[Path]:
-    """Write one PNG per drive-cycle panel whose signals are in ``result``; return their paths."""
+def plot_drive_cycle(result: Result, out_dir: str | Path, units: str = "si") -> list[Path]:
+    """Write one PNG per drive-cycle panel whose signals are in ``result``; return their paths.
+
+    A result without them (an open-loop run logged as Simulink logs it) gets ``signals.png``,
+    every signal in its own unit.
+    """
     from matplotlib.figure import Figure
 
     out_dir = Path(out_dir)
+    if not has_drive_cycle(result):
+        return [_save(signals_figure(result), out_dir / "signals.png")]
     written = []
-    for panel in (p for p in _PANELS if _has_all(result, p)):
+    for panel in (p for p in _panels(units) if _has_all(result, p)):
         figure = Figure(figsize=(8, 3.5), layout="constrained")
         ax = figure.add_subplot()
         _draw(ax, result.signals, panel, title=True)
@@ -130,8 +153,11 @@ def plot_drive_cycle(result: Result, out_dir: str | Path) -> list[Path]:
 
 
 def _has_all(result: Result, panel: _Panel) -> bool:
-    """Whether every signal of some curve of ``panel`` is in ``result``."""
-    return any(all(name in result.signals for name in curve.signals()) for curve in panel.curves)
+    """Whether every signal of some curve of ``panel`` is in ``result`` (and not all zero, if it must not be)."""
+    present = [c for c in panel.curves if all(name in result.signals for name in c.signals())]
+    if panel.nonzero:
+        present = [c for c in present if result.signals[c.signal].any()]
+    return bool(present)
 
 
 def _draw(left, signals: pd.DataFrame, panel: _Panel, title: bool) -> None:

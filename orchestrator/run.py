@@ -110,9 +110,10 @@ class RunOutput:
         """The run's signals: ``time`` (s) and one SI column per ``component.port``."""
         return self.result.signals
 
-    def plot(self, title: str | None = None):
-        """The drive-cycle panels (speed, error, gear, engine speed, pedal and brake, fuel) as one matplotlib Figure."""
-        return drive_cycle_figure(self.result, title)
+    def plot(self, title: str | None = None, units: str = "si"):
+        """The drive-cycle panels (speed, error, gear, engine speed, pedal and brake, fuel) as one matplotlib Figure;
+        speeds in km/h (``units="si"``) or mph (``"us"``)."""
+        return drive_cycle_figure(self.result, title, units)
 
     def __repr__(self) -> str:
         metrics = self.metrics
@@ -121,14 +122,14 @@ class RunOutput:
                    f"{metrics.fuel_economy_km_per_l:.2f} km/l, {metrics.shifts} shifts")
         return f"RunOutput({run_title(self.result)}: {figures})"
 
-    def save(self, folder: str | Path, plots: bool = True) -> list[Path]:
+    def save(self, folder: str | Path, plots: bool = True, units: str = "si") -> list[Path]:
         """Write the result (CSV, Parquet, MAT), ``metrics.json`` when there are metrics, and the plots."""
         folder = Path(folder)
         written = [self.result.write(folder / f"result.{suffix}") for suffix in RESULT_FORMATS]
         if self.metrics is not None:
             figures = {**self.metrics.to_dict(), "wall_time_s": self.result.metadata["wall_time_s"]}
             written.append(write_text(folder / "metrics.json", json.dumps(figures, indent=2) + "\n"))
-        return written + (plot_drive_cycle(self.result, folder) if plots else [])
+        return written + (plot_drive_cycle(self.result, folder, units) if plots else [])
 
 
 def fmu_paths(config: RunConfig) -> dict[str, Path]:

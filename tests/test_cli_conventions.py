@@ -74,3 +74,19 @@ def test_output_into_a_closed_pipe_is_no_traceback():
     process = subprocess.run(f"{sys.executable} -m orchestrator info {ROOT / 'fmus' / 'Engine.fmu'} --all | head -1",
                              shell=True, capture_output=True, text=True, cwd=ROOT)
     assert "Traceback" not in process.stderr and process.stdout.strip().endswith("Engine.fmu")
+
+
+def test_plots_speak_the_vehicles_units_and_show_an_open_loop_throttle(tmp_path, capsys):
+    from orchestrator.plots import drive_cycle_figure
+    from orchestrator.results import read_result
+
+    assert main(["run", "--vehicle", "autotrans", "--inputs", "passing_manoeuvre", "--out", str(tmp_path / "at")]) == 0
+    names = sorted(p.name for p in (tmp_path / "at").glob("*.png"))
+    assert "pedal_brake.png" in names and "fuel.png" not in names  # the example has no fuel map
+    result = read_result(tmp_path / "at" / "result.csv")
+    figure = drive_cycle_figure(result, units="us")
+    speed_axes = figure.axes[0]
+    assert speed_axes.get_ylabel() == "speed (mph)"
+    line = speed_axes.get_lines()[0]
+    assert max(line.get_ydata()) == pytest.approx(result.signals["vehicle.speed"].max() / 0.44704)
+    assert "autotrans car playing passing_manoeuvre" in figure.get_suptitle()

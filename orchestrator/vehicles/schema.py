@@ -49,6 +49,7 @@ OPTIONAL_TEXT = Value("string", required=False)
 SCHEMA: dict[str, Any] = {
     "name": OPTIONAL_TEXT,
     "description": OPTIONAL_TEXT,
+    "display_units": OPTIONAL_TEXT,  # "si" (km/h) or "us" (mph) in plots
     "engine": {
         "inertia_kg_m2": POSITIVE,
         "impeller_inertia_kg_m2": NON_NEGATIVE,
@@ -111,6 +112,8 @@ def check_vehicle(data: Mapping[str, Any], path: Path) -> None:
     engine = data["engine"]
     _engine_order(path, engine, "idle_speed_rpm", "rev_limit_rpm", "the rev limit must lie above idle speed")
     _engine_order(path, engine, "speed_min_rpm", "speed_max_rpm", "the speed range must not be empty")
+    if data.get("display_units", "si") not in ("si", "us"):
+        raise VehicleSpecError(f"{path}: 'display_units' = {data['display_units']!r}; use \"si\" (km/h) or \"us\" (mph)")
     pedal = engine["torque_map"]["pedal"]
     if pedal and max(pedal) > 1:
         raise VehicleSpecError(f"{path}: 'engine.torque_map.pedal' goes up to {max(pedal):g}; pedal is 0..1 here "
