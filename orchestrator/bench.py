@@ -15,12 +15,13 @@ import time as clock
 import numpy as np
 from fmpy.fmi2 import FMU2Slave
 
+from orchestrator import progress
+from orchestrator.config import RunConfig
 from orchestrator.control import Driver, DriverParameters, ShiftController, ShiftControllerParameters
 from orchestrator.cycles import CycleSource, load_cycle
 from orchestrator.experiment import Experiment, run_experiment
 from orchestrator.fmi.archive import extract
 from orchestrator.fmi.slave import FmuSlave
-from orchestrator.config import RunConfig
 from orchestrator.run import build_car, fmu_paths
 from orchestrator.schedules import load_schedule
 from orchestrator.schedules.design import schedule_for
@@ -141,7 +142,9 @@ def benchmark(config: RunConfig | None = None, repeats: int = 3) -> dict[str, fl
     cycle = load_cycle(config.cycle)
     stop = round(cycle.duration_s / config.step_size) * config.step_size
     n_steps = round(stop / config.step_size)
+    progress.stage(f"the orchestrator, {repeats} runs of {cycle.name}")
     orchestrator = min(time_orchestrator(config, stop) for _ in range(repeats))
+    progress.stage(f"the hand-written loop, {repeats} runs")
     baseline = min(time_baseline(config, stop) for _ in range(repeats))
     return {
         "cycle": cycle.name,

@@ -562,12 +562,12 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     warnings.formatwarning = lambda message, *_: f"driveline {args.command}: warning: {message}\n"
-    from orchestrator import experiment
+    from orchestrator import progress
     from orchestrator.contained import terminate_as_interrupt
     from orchestrator.fmi import FmuSlave
 
     FmuSlave.strict = getattr(args, "strict", False)
-    experiment.show_progress = False if args.quiet else None
+    progress.enabled = False if args.quiet else None
     previous = signal.signal(signal.SIGTERM, terminate_as_interrupt)
     try:
         with contextlib.redirect_stdout(open(os.devnull, "w")) if args.quiet else contextlib.nullcontext():

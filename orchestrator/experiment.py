@@ -16,6 +16,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from orchestrator import progress
 from orchestrator.component import ComponentWarning
 from orchestrator.master import Master, Recording, RecordingFactory, SimulationError, StopCondition
 from orchestrator.results import Result
@@ -23,8 +24,6 @@ from orchestrator.system import System
 
 #: how far (relative) a run may be from a whole number of macro steps: floating-point noise only
 STEP_TOLERANCE = 1e-6
-#: progress bars when an experiment does not say: ``None`` when stderr is a terminal (``--quiet``: never)
-show_progress: bool | None = None
 #: where masters record; a contained run's child process records into files its parent can read
 recording_factory: RecordingFactory = Recording.in_memory
 
@@ -79,7 +78,7 @@ def run_experiment(system: System, experiment: Experiment, metadata: Mapping[str
         record=None if experiment.record is None else [names.inner(name) for name in experiment.record],
         record_every=experiment.record_every,
         stop_when=[StopCondition(names.inner(c.signal), c.threshold, c.direction) for c in experiment.stop_when],
-        progress=experiment.progress if experiment.progress is not None else show_progress,
+        progress=experiment.progress if experiment.progress is not None else progress.enabled,
         recording=recording_factory,
     )
     identities = {name: identity for name, c in system.components.items() if (identity := c.identity()) is not None}

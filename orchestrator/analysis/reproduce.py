@@ -15,9 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.config import DesignOptions
+from orchestrator import progress
 from orchestrator.analysis.wot import wot_test
 from orchestrator.atomic import atomic_write, write_text
+from orchestrator.config import DesignOptions
 from orchestrator.cycles import DriveCycle, load_cycle
 from orchestrator.outputs import staged_folder
 from orchestrator.plots import plot_drive_cycle
@@ -95,6 +96,7 @@ def reproduce(out_dir: str | Path, vehicle_name: str = "paper") -> dict:
     figures.mkdir(parents=True, exist_ok=True)
     vehicle = load_vehicle(vehicle_name)
     cycle = load_cycle("ECE-15")
+    progress.stage("designing the dynamic, economy and three-parameter schedules")
     designed = designs(vehicle)
     driveline = LockedDriveline.from_spec(vehicle)
     for name, design in designed.items():
@@ -110,6 +112,7 @@ def reproduce(out_dir: str | Path, vehicle_name: str = "paper") -> dict:
 
     table = {}
     for name, design in designed.items():
+        progress.stage(f"{name}: ECE-15 and wide-open throttle")
         run = drive(vehicle, cycle, design.schedule)
         for panel in plot_drive_cycle(run.result, figures / f"ece15_{name}"):
             if panel.name not in ("speed.png", "gear.png"):
@@ -118,9 +121,11 @@ def reproduce(out_dir: str | Path, vehicle_name: str = "paper") -> dict:
         table[name] = row(run, wot.time_0_97_s, wot.time_0_100_s)
         table[name]["distance_0_97_m"] = wot.distance_0_97_m
 
+    progress.stage("the paper's per-pedal downshift rule on ECE-15")
     per_pedal = designs(vehicle, downshift="per-pedal")
     hunting = {name: drive(vehicle, cycle, per_pedal[name].schedule).metrics.to_dict()
                for name in ("dynamic", "economy")}
+    progress.stage(f"the same designs with a light flywheel (J_e = {LIGHT_FLYWHEEL_KG_M2:g} kg m2)")
     light = with_engine_inertia(vehicle, LIGHT_FLYWHEEL_KG_M2)
     light_designs = designs(light)
     light_rows = {}

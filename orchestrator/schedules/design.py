@@ -11,14 +11,15 @@ from pathlib import Path
 
 import numpy as np
 
+from orchestrator import progress
 from orchestrator.config import DesignOptions
 from orchestrator.schedules.acceleration import design_dynamic
 from orchestrator.schedules.economy import design_economy, design_economy_3p
 from orchestrator.schedules.engine_maps import engine_maps_from_spec, probe_engine_fmu
+from orchestrator.schedules.files import load_schedule
 from orchestrator.schedules.locked_driveline import LockedDriveline
 from orchestrator.schedules.schedule import ShiftSchedule
 from orchestrator.schedules.shift_points import CROSSING, HIGHER_GEAR_LOWEST, ShiftDesign
-from orchestrator.schedules.files import load_schedule
 from orchestrator.units import KMH_PER_MS
 from orchestrator.vehicles import VehicleSpec
 
@@ -36,6 +37,7 @@ def design_schedule(vehicle: VehicleSpec, options: DesignOptions = DesignOptions
     """Design a schedule for ``vehicle``; the engine maps come from its spec or the probed ``engine_fmu``."""
     engine = None
     if options.engine_fmu:
+        progress.stage(f"probing the engine maps of {options.engine_fmu}")
         spec_maps = engine_maps_from_spec(vehicle)
         speed = np.linspace(spec_maps.idle_speed, spec_maps.top_speed, PROBED_SPEEDS)
         engine = probe_engine_fmu(options.engine_fmu, {}, spec_maps.torque_pedal, speed,
