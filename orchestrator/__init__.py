@@ -10,7 +10,10 @@ __version__ = "0.1.0"
 def __getattr__(name: str):
     """The public API (``orchestrator.api``), imported on first use so that ``import orchestrator`` stays light."""
     import importlib
+    import importlib.util
 
+    if importlib.util.find_spec(f"{__name__}.{name}") is not None:  # a submodule: the import system's to load
+        raise AttributeError(name)
     api = importlib.import_module("orchestrator.api")
     if name in api.__all__:
         return getattr(api, name)
