@@ -116,13 +116,15 @@ def command_bench(args: argparse.Namespace) -> int:
 
 
 def command_validate(args: argparse.Namespace) -> int:
-    from orchestrator.analysis.compare import Tolerance, compare_files, plot_comparison, read_signal_map
+    from orchestrator.analysis.compare import (Tolerance, compare_files, plot_comparison, read_signal_map,
+                                               read_signal_tolerances)
     from orchestrator.analysis.compare import format_table as comparison_table
 
     signal_map = read_signal_map(args.signals) if args.signals else None
     tolerance = Tolerance(args.abs_tol, args.rel_tol, args.time_tol)
     hold = [name.strip() for name in args.hold.split(",") if name.strip()] if args.hold else ()
-    comparison = compare_files(args.result, args.baseline, tolerance, signal_map, hold, args.allow_partial)
+    own = read_signal_tolerances(args.signals) if args.signals else None
+    comparison = compare_files(args.result, args.baseline, tolerance, signal_map, hold, args.allow_partial, own)
     print(f"{args.result} against baseline {args.baseline}")
     print(comparison_table(comparison))
     if args.plot:
@@ -435,7 +437,8 @@ def parser() -> argparse.ArgumentParser:
     validate.add_argument("--rel-tol", type=float, default=0.0, help="relative tolerance, 1 (default 0)")
     validate.add_argument("--time-tol", type=float, default=0.0, help="time tolerance, s (default 0)")
     validate.add_argument("--signals", metavar="MAP", help="result_name=baseline_name,... or a TOML/JSON file "
-                          "of them (default: every signal name the two have in common)")
+                          "of them, where an entry may be {baseline = NAME, abs_tol = A, rel_tol = R, time_tol = T} "
+                          "for tolerances of its own (default: every signal name the two have in common)")
     validate.add_argument("--hold", metavar="SIGNALS", help="result signals (comma-separated) whose baseline is "
                           "held between samples (zero-order hold, for discrete signals like the gear) instead "
                           "of interpolated linearly")

@@ -215,3 +215,27 @@ def test_without_an_absolute_tolerance_each_signal_gets_its_units(tmp_path, caps
     assert main(["validate", str(tmp_path / "r.csv"), str(tmp_path / "b.csv"), "--abs-tol", "0.05"]) == 1
     out = capsys.readouterr().out
     assert re.search(r"engine\.brakeTorque .*FAIL", out) and re.search(r"vehicle\.speed .*pass", out)
+
+
+def test_a_map_file_gives_signals_tolerances_of_their_own(tmp_path, capsys):
+    time = np.linspace(0.0, 10.0, 101)
+    baseline = Result(pd.DataFrame({"time": time, "Speed": time, "Torque": 100 + time}))
+    result = Result(pd.DataFrame({"time": time, "vehicle.speed": time + 0.3, "engine.brakeTorque": 103 + time}))
+    baseline.write_csv(tmp_path / "b.csv")
+    result.write_csv(tmp_path / "r.csv")
+    mapping = tmp_path / "map.toml"
+    mapping.write_text('"vehicle.speed" = { baseline = "Speed", abs_tol = 0.31 }\n'
+                       '"engine.brakeTorque" = { baseline = "Torque", rel_tol = 0.02 }\n')
+    args = ["validate", str(tmp_path / "r.csv"), str(tmp_path / "b.csv"), "--signals", str(mapping),
+            "--abs-tol", "0.01"]
+    assert main(args) == 1  # 3 N.m is above 2 % of 100..110 N.m at the start
+    out = capsys.readouterr().out
+    assert re.search(r"vehicle\.speed +Speed .*pass", out) and re.search(r"engine\.brakeTorque +Torque .*FAIL", out)
+    mapping.write_text('"vehicle.speed" = { baseline = "Speed", abs_tol = 0.31 }\n'
+                       '"engine.brakeTorque" = { baseline = "Torque", rel_tol = 0.031 }\n')
+    assert main(args) == 0
+    capsys.readouterr()
+    mapping.write_text('"vehicle.speed" = { baseline = "Speed", abs = 0.31 }\n')
+    assert main(args) == 2
+    assert "'vehicle.speed': unknown key(s) abs; the keys are baseline, abs_tol, rel_tol, time_tol" in \
+        capsys.readouterr().err

@@ -128,7 +128,8 @@ class Comparison:
 
 def compare_files(result_path: str | Path, baseline_path: str | Path, tolerance: Tolerance = Tolerance(),
                   signal_map: Mapping[str, str] | None = None, hold: Collection[str] = (),
-                  allow_partial: bool = False) -> Comparison:
+                  allow_partial: bool = False, signal_tolerances: Mapping[str, Mapping[str, float]] | None = None
+                  ) -> Comparison:
     """Read both files (``read_result``) and compare them."""
     results = []
     for path in (result_path, baseline_path):
@@ -137,12 +138,13 @@ def compare_files(result_path: str | Path, baseline_path: str | Path, tolerance:
         except (OSError, ValueError, KeyError) as error:
             raise ComparisonError(f"{path}: cannot read this result: {error}") from None
     return compare(*results, tolerance, signal_map, hold, names=(str(result_path), str(baseline_path)),
-                   allow_partial=allow_partial)
+                   allow_partial=allow_partial, signal_tolerances=signal_tolerances)
 
 
 def compare(result: Result, baseline: Result, tolerance: Tolerance = Tolerance(),
             signal_map: Mapping[str, str] | None = None, hold: Collection[str] = (),
-            names: tuple[str, str] = ("result", "baseline"), allow_partial: bool = False) -> Comparison:
+            names: tuple[str, str] = ("result", "baseline"), allow_partial: bool = False,
+            signal_tolerances: Mapping[str, Mapping[str, float]] | None = None) -> Comparison:
     """Compare ``result`` against ``baseline``.
 
     ``signal_map`` maps result signal names to baseline names and selects what is compared;
@@ -150,6 +152,7 @@ def compare(result: Result, baseline: Result, tolerance: Tolerance = Tolerance()
     names result signals whose baseline is held between samples instead of interpolated.
     A result marked incomplete, or one that covers less of the baseline's time range than
     ``time_tol`` allows, fails whatever its signals; ``allow_partial`` compares the common range.
+    ``signal_tolerances`` (result name -> ``abs_tol``/``rel_tol``/``time_tol``) override ``tolerance`` per signal.
     """
     r_name, b_name = names
     r_time = _time(result, r_name)
@@ -171,7 +174,8 @@ def compare(result: Result, baseline: Result, tolerance: Tolerance = Tolerance()
         values = _values(result, r_signal, r_name)[inside]
         b_values = _values(baseline, b_signal, b_name)
         interpolate = held if r_signal in hold else np.interp
-        lower, upper = tube(t, b_time, b_values, tolerance.for_unit(result.units.get(r_signal, "")), interpolate)
+        own = replace(tolerance, **(signal_tolerances or {}).get(r_signal, {}))
+        lower, upper = tube(t, b_time, b_values, own.for_unit(result.units.get(r_signal, "")), interpolate)
         signals.append(SignalComparison(r_signal, b_signal, t, values, interpolate(t, b_time, b_values), lower, upper,
                                         result.units.get(r_signal, "")))
     problems = () if allow_partial else _coverage_problems(result, r_time, b_time, tolerance.time_tol, names)
@@ -237,19 +241,15 @@ def _range_extreme(values: np.ndarray, first: np.ndarray, last: np.ndarray, redu
     return reduce(padded[level, first], padded[level, last - 2 ** level])
 
 
+TOLERANCE_KEYS = ("abs_tol", "rel_tol", "time_tol")
+
+
 def read_signal_map(text: str) -> dict[str, str]:
-    """``result=baseline,...`` or a TOML/JSON file of ``{result_name = baseline_name}``."""
+    """``result=baseline,...`` or a TOML/JSON file of ``{result_name = baseline_name}``, where a name may
+    also be a table ``{baseline = "...", abs_tol = ..., rel_tol = ..., time_tol = ...}``."""
     path = Path(text)
     if path.suffix.lower() in (".toml", ".json"):
-        try:
-            raw = path.read_text(encoding="utf-8")
-            mapping = tomllib.loads(raw) if path.suffix.lower() == ".toml" else json.loads(raw)
-        except (OSError, ValueError) as error:
-            raise ComparisonError(f"{path}: cannot read the signal map: {error}") from None
-        if not isinstance(mapping, dict) or not all(isinstance(k, str) and isinstance(v, str)
-                                                    for k, v in mapping.items()):
-            raise ComparisonError(f"{path}: the signal map must map result signal names to baseline names (strings)")
-        return mapping
+        return {name: entry if isinstance(entry, str) else entry["baseline"] for name, entry in _map_file(path).items()}
     mapping = {}
     for item in filter(None, (part.strip() for part in text.split(","))):
         result_name, sep, baseline_name = (s.strip() for s in item.partition("="))
@@ -258,6 +258,38 @@ def read_signal_map(text: str) -> dict[str, str]:
         mapping[result_name] = baseline_name
     if not mapping:
         raise ComparisonError("the signal map is empty; write result_name=baseline_name,...")
+    return mapping
+
+
+def read_signal_tolerances(text: str) -> dict[str, dict[str, float]]:
+    """The per-signal tolerances of a signal map file (its table entries); none for an inline map."""
+    path = Path(text)
+    if path.suffix.lower() not in (".toml", ".json"):
+        return {}
+    return {name: {key: float(entry[key]) for key in TOLERANCE_KEYS if key in entry}
+            for name, entry in _map_file(path).items() if isinstance(entry, dict)}
+
+
+def _map_file(path: Path) -> dict:
+    try:
+        raw = path.read_text(encoding="utf-8")
+        mapping = tomllib.loads(raw) if path.suffix.lower() == ".toml" else json.loads(raw)
+    except (OSError, ValueError) as error:
+        raise ComparisonError(f"{path}: cannot read the signal map: {error}") from None
+    if not isinstance(mapping, dict):
+        raise ComparisonError(f"{path}: the signal map must map result signal names to baseline names")
+    for name, entry in mapping.items():
+        if isinstance(entry, str):
+            continue
+        if not isinstance(entry, dict) or not isinstance(entry.get("baseline"), str):
+            raise ComparisonError(f"{path}: {name!r} must name its baseline signal, as a string or as "
+                                  "{baseline = \"...\", abs_tol = ...}")
+        unknown = sorted(set(entry) - {"baseline", *TOLERANCE_KEYS})
+        bad = [k for k in TOLERANCE_KEYS if k in entry and (isinstance(entry[k], bool)
+                                                             or not isinstance(entry[k], (int, float)))]
+        if unknown or bad:
+            raise ComparisonError(f"{path}: {name!r}: " + (f"unknown key(s) {', '.join(unknown)}; the keys are "
+                                  f"baseline, {', '.join(TOLERANCE_KEYS)}" if unknown else f"{bad[0]} must be a number"))
     return mapping
 
 
