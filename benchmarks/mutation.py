@@ -1,0 +1,126 @@
+"""Mutation score of core modules with cosmic-ray: how many small code changes the tests catch.
+
+Not part of CI's test run (each mutant reruns the module's tests: minutes to hours). For each
+module, a copy of the committed tree (``git archive HEAD``) is mutated by cosmic-ray in place and
+the module's own test files run against every mutant; a mutant is *killed* when they fail (or
+time out), *survived* when they pass. Score = killed / (killed + survived), per module.
+
+    pip install cosmic-ray==8.7.0
+    python benchmarks/mutation.py                      # every module below
+    python benchmarks/mutation.py --modules units economy --show-survivors
+    python benchmarks/mutation.py --sample 40          # 40 random mutants per module: an estimate
+
+The test files per module are the ones that exercise it directly (fast); the score is a lower
+bound of what the whole suite kills. Equivalent mutants (changes that cannot alter behaviour)
+count as survivors: read them with ``--show-survivors``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import sqlite3
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: short name -> (module file, test files that exercise it)
+MODULES = {
+    "units": ("orchestrator/units.py", ["tests/test_properties.py", "tests/test_mapping.py"]),
+    "tables": ("orchestrator/tables.py", ["tests/test_properties.py"]),
+    "metrics": ("orchestrator/metrics.py", ["tests/test_metrics.py"]),
+    "economy": ("orchestrator/schedules/economy.py", ["tests/test_design_worked.py"]),
+    "acceleration": ("orchestrator/schedules/acceleration.py", ["tests/test_design_worked.py"]),
+    "shift_points": ("orchestrator/schedules/shift_points.py", ["tests/test_design_worked.py"]),
+    "locked_driveline": ("orchestrator/schedules/locked_driveline.py", ["tests/test_design_worked.py",
+                                                                        "tests/test_design.py"]),
+    "shift_controller": ("orchestrator/control/shift_controller.py", ["tests/test_shift_controller.py"]),
+    "driver": ("orchestrator/control/driver.py", ["tests/test_driver.py"]),
+    "master": ("orchestrator/master.py", ["tests/test_master.py", "tests/test_properties.py"]),
+    "system": ("orchestrator/system.py", ["tests/test_system.py"]),
+}
+
+
+def cosmic_ray(*args: str, cwd: Path) -> str:
+    """Run cosmic-ray in the copy ``cwd``, which is also where the tests import the package from."""
+    tool = Path(sys.executable).parent / "cosmic-ray"
+    env = {**os.environ, "PYTHONPATH": str(cwd)}
+    return subprocess.run([str(tool), *args], cwd=cwd, env=env, check=True, capture_output=True, text=True).stdout
+
+
+def keep_sample(session: Path, sample: int, seed: int = 16) -> None:
+    """Keep ``sample`` mutants of the session, drawn at random (seeded), and forget the others."""
+    with sqlite3.connect(session) as db:
+        jobs = sorted(row[0] for row in db.execute("SELECT job_id FROM work_items"))
+        drop = [(job,) for job in jobs if job not in set(random.Random(seed).sample(jobs, min(sample, len(jobs))))]
+        db.executemany("DELETE FROM mutation_specs WHERE job_id = ?", drop)
+        db.executemany("DELETE FROM work_items WHERE job_id = ?", drop)
+
+
+def score(name: str, timeout_s: float, show_survivors: bool, sample: int | None = None) -> dict:
+    module, tests = MODULES[name]
+    with tempfile.TemporaryDirectory(prefix=f"mutation-{name}-") as folder:
+        tree = Path(folder)
+        archive = subprocess.run(["git", "archive", "HEAD"], cwd=ROOT, check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
+        command = f"{sys.executable} -m pytest -x -q -p no:cacheprovider " + " ".join(tests)
+        (tree / "cr.toml").write_text(
+            "[cosmic-ray]\n"
+            f"module-path = {json.dumps(module)}\n"
+            f"timeout = {timeout_s}\n"
+            "excluded-modules = []\n"
+            f"test-command = {json.dumps(command)}\n"
+            "[cosmic-ray.distributor]\nname = \"local\"\n")
+        started = time.perf_counter()
+        cosmic_ray("init", "cr.toml", "session.sqlite", cwd=tree)
+        total = int(sqlite3.connect(tree / "session.sqlite").execute("SELECT COUNT(*) FROM work_items").fetchone()[0])
+        if sample is not None:
+            keep_sample(tree / "session.sqlite", sample)
+        cosmic_ray("exec", "cr.toml", "session.sqlite", cwd=tree)
+        outcomes, survivors = {}, []
+        for line in cosmic_ray("dump", "session.sqlite", cwd=tree).splitlines():
+            item, result = json.loads(line)
+            outcome = (result or {}).get("test_outcome", "pending")
+            outcomes[outcome] = outcomes.get(outcome, 0) + 1
+            if outcome == "survived":
+                survivors.append(result.get("diff", ""))
+        killed, survived = outcomes.get("killed", 0), outcomes.get("survived", 0)
+        if show_survivors:
+            for diff in survivors:
+                print(diff)
+        return {"module": module, "tests": tests, "mutants_in_module": total, "mutants": sum(outcomes.values()),
+                "killed": killed,
+                "survived": survived, "incompetent": outcomes.get("incompetent", 0),
+                "score_pct": round(100 * killed / max(killed + survived, 1), 1),
+                "wall_s": round(time.perf_counter() - started, 1)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--modules", nargs="*", default=list(MODULES), choices=list(MODULES))
+    parser.add_argument("--timeout", type=float, default=120.0, help="seconds per mutant's test run")
+    parser.add_argument("--show-survivors", action="store_true", help="print the diff of every surviving mutant")
+    parser.add_argument("--sample", type=int, help="test only this many mutants per module, drawn at random "
+                        "(seeded): the score is then an estimate")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    rows = []
+    for name in args.modules:
+        row = score(name, args.timeout, args.show_survivors, args.sample)
+        rows.append(row)
+        if not args.json:
+            print(f"{row['module']:45s} {row['killed']:4d}/{row['killed'] + row['survived']:<4d} killed  "
+                  f"{row['score_pct']:5.1f} %  (of {row['mutants_in_module']} mutants; {row['incompetent']} incompetent, "
+                  f"{row['wall_s']:.0f} s)", flush=True)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+
+
+if __name__ == "__main__":
+    main()
