@@ -232,3 +232,19 @@ def test_three_parameter_schedule_at_two_accelerations_matches_the_reference(car
     assert design.schedule.downshift == pytest.approx(down, abs=1e-6)
     # the two acceleration slices differ (3->4 at full pedal by 2.8 m/s): the schedule has three parameters
     assert design.schedule.upshift[2, 0, 1] - design.schedule.upshift[2, 1, 1] > 2.0
+
+
+@pytest.mark.parametrize("pair", [1, 2, 3])
+def test_economy_without_positive_torque_upshifts_at_the_higher_gears_lowest_speed(car, pair):
+    from orchestrator.schedules.economy import economy_upshift as project_upshift
+    from orchestrator.schedules.economy import fit_bsfc, upshift_at_acceleration
+
+    # at zero pedal the worked map gives -5..-15 N m: no BSFC to fit, the engine in overrun in both
+    # gears burns less turning slower (docs/design.md): the higher gear's idle speed
+    assert np.all(TORQUE[0] < 0)
+    assert fit_bsfc(car, pair, 0.0) is None
+    expected = speed_range(pair + 1)[0]
+    assert upshift_at_acceleration(car, pair, None, None, 0.5) == (pytest.approx(expected, rel=1e-12),
+                                                                  "higher gear's lowest speed")
+    speed, case, _ = project_upshift(car, pair, 0.0)
+    assert (speed, case) == (pytest.approx(expected, rel=1e-12), "higher gear's lowest speed")
