@@ -172,6 +172,19 @@ def test_dynamic_schedule_and_buffer_zone_match_the_reference(car, downshift):
     schedule = design_dynamic(car, pedal=PEDALS, buffer_zone=A_BUFFER, downshift=downshift).schedule
     assert schedule.upshift[:, 0] == pytest.approx(up, abs=1e-6)
     assert schedule.downshift[:, 0] == pytest.approx(down, abs=1e-6)
+    # the description names the rule it used
+    assert ("at each pedal" in schedule.description) == (downshift == "per-pedal")
+    assert ("lowest upshift speed" in schedule.description) == (downshift == "robust")
+
+
+@pytest.mark.parametrize("pair", [1, 2, 3])
+def test_dynamic_at_zero_pedal_matches_the_reference(car, pair):
+    from orchestrator.schedules.acceleration import best_acceleration_upshift
+
+    # engine braking: more of it in the lower gear, so the higher gear is better from its idle speed
+    expected, rule = dynamic_upshift(pair, 0.0)
+    assert rule == "higher gear's lowest speed"
+    assert best_acceleration_upshift(car, pair, 0.0) == (pytest.approx(expected, abs=1e-9), rule)
 
 
 def test_bsfc_fit_matches_the_reference(car):
