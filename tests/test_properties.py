@@ -11,7 +11,7 @@ import itertools
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import assume, HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from orchestrator.component import Port, PythonBlock
@@ -31,6 +31,7 @@ def schedules(draw):
     gears = draw(st.integers(2, 6))
     pedals = draw(st.integers(1, 6))
     pedal = np.sort(draw(st.lists(st.integers(0, 1000), min_size=pedals, max_size=pedals, unique=True))) / 1000
+    assume(pedals == 1 or pedal[-1] > 0.01)  # the file format: breakpoints spanning more than 1 % (no 0..1 grid)
     accelerations = draw(st.integers(1, 3))
     acceleration = np.sort(draw(st.lists(st.integers(-200, 300), min_size=accelerations, max_size=accelerations,
                                          unique=True))) / 100

@@ -178,3 +178,10 @@ def test_construction_checks_the_same_rules():
         ShiftSchedule("x", [0.0, 1.0], [[5.0, 10.0]], [[5.0, 6.0]])
     with pytest.raises(ScheduleError, match=r"shift 1-2: upshift line has 3 values but there are 2"):
         ShiftSchedule("x", [0.0, 1.0], [[5.0, 10.0, 12.0]], [[3.0, 6.0, 7.0]])
+
+
+def test_a_0_to_1_pedal_grid_is_refused_on_writing_as_on_reading(tmp_path):
+    schedule = ShiftSchedule("narrow", [0.0, 0.005, 0.01], [[5.0, 6.0, 7.0]], [[3.0, 3.5, 4.0]])
+    with pytest.raises(ScheduleError, match=r"pedal_pct = \[0\.0, 0\.5, 1\.0\] looks like a 0\.\.1 grid"):
+        write_schedule(schedule, tmp_path / "narrow.toml")
+    assert not (tmp_path / "narrow.toml").exists()

@@ -95,9 +95,7 @@ def read_schedule(path: str | Path, max_speed_per_gear=None) -> ShiftSchedule:
     if "pedal_pct" not in data:
         raise ScheduleError(f"{where}: missing pedal_pct (pedal breakpoints in %, e.g. [0, 50, 100])")
     pedal_pct = _numbers(data["pedal_pct"], f"{where}: pedal_pct")
-    if len(pedal_pct) > 1 and max(pedal_pct) <= 1:
-        raise ScheduleError(f"{where}: pedal_pct = {pedal_pct} looks like a 0..1 grid; pedal_pct is in % "
-                            f"(0..100), e.g. {[round(p * 100, 6) for p in pedal_pct]}")
+    _check_percent(pedal_pct, where)
     over_acceleration = "acceleration_m_s2" in data
     acceleration = _numbers(data["acceleration_m_s2"], f"{where}: acceleration_m_s2") if over_acceleration else [0.0]
     shifts = data.get("shift")
@@ -149,6 +147,7 @@ def write_schedule(schedule: ShiftSchedule, path: str | Path) -> Path:
     A schedule with one acceleration breakpoint is written in the plain form, without ``acceleration_m_s2``.
     """
     path = Path(path)
+    _check_percent([float(p) for p in schedule.pedal * 100], f"shift schedule {schedule.name!r} for {path}")
     lines = [
         f"name = {_string(schedule.name)}",
         f"description = {_string(schedule.description)}",
@@ -165,6 +164,17 @@ def write_schedule(schedule: ShiftSchedule, path: str | Path) -> Path:
             else:
                 lines.append(f"{key} = {_array(values[0] / MS_PER_KMH)}")
     return write_text(path, "\n".join(lines) + "\n")
+
+
+def _check_percent(pedal_pct: list[float], where: str) -> None:
+    """Refuse a pedal grid that lies within 0..1 %: it is a 0..1 grid written where % belong.
+
+    The file format requires the pedal breakpoints to span more than 1 %, so the writer refuses
+    what the reader would.
+    """
+    if len(pedal_pct) > 1 and max(pedal_pct) <= 1:
+        raise ScheduleError(f"{where}: pedal_pct = {pedal_pct} looks like a 0..1 grid; pedal_pct is in % "
+                            f"(0..100), e.g. {[round(p * 100, 6) for p in pedal_pct]}")
 
 
 def _line(value, length: int, label: str) -> list[float]:
@@ -190,8 +200,8 @@ def _numbers(value, label: str) -> list[float]:
 
 
 def _string(text: str) -> str:
-    # JSON string escapes are valid TOML basic-string escapes
-    return json.dumps(text, ensure_ascii=False)
+    # JSON string escapes are valid TOML basic-string escapes; TOML also forbids a raw DEL
+    return json.dumps(text, ensure_ascii=False).replace("\x7f", "\\u007f")
 
 
 def _array(values: np.ndarray) -> str:
