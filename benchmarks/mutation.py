@@ -57,17 +57,20 @@ def cosmic_ray(*args: str, cwd: Path) -> str:
 def keep_sample(session: Path, sample: int, seed: int = 16) -> None:
     """Keep ``sample`` mutants of the session, drawn at random (seeded), and forget the others."""
     with sqlite3.connect(session) as db:
-        jobs = sorted(row[0] for row in db.execute("SELECT job_id FROM work_items"))
+        # job ids are random: order the mutants by what they change, so a seed draws the same ones every run
+        jobs = [row[0] for row in db.execute(
+            "SELECT job_id FROM mutation_specs ORDER BY module_path, start_pos_row, start_pos_col, operator_name, "
+            "occurrence")]
         drop = [(job,) for job in jobs if job not in set(random.Random(seed).sample(jobs, min(sample, len(jobs))))]
         db.executemany("DELETE FROM mutation_specs WHERE job_id = ?", drop)
         db.executemany("DELETE FROM work_items WHERE job_id = ?", drop)
 
 
-def score(name: str, timeout_s: float, show_survivors: bool, sample: int | None = None) -> dict:
+def score(name: str, timeout_s: float, show_survivors: bool, sample: int | None = None, commit: str = "HEAD") -> dict:
     module, tests = MODULES[name]
     with tempfile.TemporaryDirectory(prefix=f"mutation-{name}-") as folder:
         tree = Path(folder)
-        archive = subprocess.run(["git", "archive", "HEAD"], cwd=ROOT, check=True, capture_output=True).stdout
+        archive = subprocess.run(["git", "archive", commit], cwd=ROOT, check=True, capture_output=True).stdout
         subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
         command = f"{sys.executable} -m pytest -x -q -p no:cacheprovider " + " ".join(tests)
         (tree / "cr.toml").write_text(
@@ -108,11 +111,12 @@ def main() -> None:
     parser.add_argument("--show-survivors", action="store_true", help="print the diff of every surviving mutant")
     parser.add_argument("--sample", type=int, help="test only this many mutants per module, drawn at random "
                         "(seeded): the score is then an estimate")
+    parser.add_argument("--commit", default="HEAD", help="the committed tree (code and tests) to measure")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     rows = []
     for name in args.modules:
-        row = score(name, args.timeout, args.show_survivors, args.sample)
+        row = score(name, args.timeout, args.show_survivors, args.sample, args.commit)
         rows.append(row)
         if not args.json:
             print(f"{row['module']:45s} {row['killed']:4d}/{row['killed'] + row['survived']:<4d} killed  "
