@@ -204,6 +204,9 @@ def _child(task: Callable, args: tuple, folder: Path, sender) -> None:
         text = "".join(traceback.format_exception_only(answer[1])).strip() if answer[0] == "raised" else \
             f"the value of {getattr(task, '__name__', task)} cannot be sent between processes"
         sender.send(("raised", RuntimeError(text), heard))
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)  # answered: skip the interpreter's teardown of a copy of the parent's objects
 
 
 def _open(folder: Path, index: int, columns: int, mode: str, rows: int | None = None) -> Recording:
