@@ -266,7 +266,8 @@ def command_sweep(args: argparse.Namespace) -> int:
         raise ValueError("--workers sizes the local cluster; with --scheduler the cluster has its own workers")
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be at least 1, not {args.workers}")
-    summary = run_sweep(load_sweep(args.file), args.out, args.workers, args.scheduler, args.retry_failed)
+    with open(os.devnull, "w") if args.quiet else contextlib.nullcontext(sys.stderr) as log:  # progress lines
+        summary = run_sweep(load_sweep(args.file), args.out, args.workers, args.scheduler, args.retry_failed, log)
     print(f"{summary.ok} ok and {summary.failed} failed of {summary.total} runs ({summary.skipped} finished "
           f"before); table {summary.table}")
     if args.plot:

@@ -204,6 +204,9 @@ def test_by_default_the_sweep_starts_a_quiet_local_cluster_of_its_own(tmp_path, 
     assert [line.split(" failed")[0] for line in lines[1:]] == ["[1/2] 1 ok, 0", "[2/2] 2 ok, 0"]  # no Dask log
     assert captured.out == f"2 ok and 0 failed of 2 runs (0 finished before); table {tmp_path / 'out' / 'runs.parquet'}\n"
     assert "DASK_LOGGING__DISTRIBUTED" not in os.environ
+    # quiet: nothing but warnings and errors (and here there are none)
+    assert main(["--quiet", "sweep", str(tmp_path / "study.toml"), "--out", str(tmp_path / "out")]) == 0
+    assert capsys.readouterr() == ("", "")
 
 
 def test_ctrl_c_stops_the_sweep_and_its_local_cluster_without_tracebacks(tmp_path):
