@@ -1,7 +1,7 @@
 """The design methods (paper III, eq. 13-26) against a worked case with its own reference model.
 
 A small four-speed car with a three-point torque map and a Willans-line fuel map
-(fuel = c0 + c1 w + k w T, which a bilinear table reproduces exactly) is designed by the
+(fuel = c0 + c1 w + c2 T + k w T, which a bilinear table reproduces exactly) is designed by the
 project's methods and, independently, by a reference written here from the paper's equations
 with numpy and scipy only: it imports nothing from ``orchestrator`` (the project objects below
 are only the inputs handed to the code under test).
@@ -28,10 +28,10 @@ IDLE, TOP = 1000 * RPM, 5000 * RPM  # rad/s, the design's engine speed range
 TORQUE_SPEED = np.array([1000.0, 3000.0, 5000.0]) * RPM
 TORQUE_PEDAL = np.array([0.0, 0.5, 1.0])
 TORQUE = np.array([[-5.0, -10.0, -15.0], [60.0, 80.0, 20.0], [100.0, 140.0, 60.0]])  # N m
-C0, C1, K = 1e-4, 1e-6, 6.5e-8  # kg/s, kg/s per rad/s, kg/J: fuel = C0 + C1 w + K w T
+C0, C1, C2, K = 1e-4, 1e-6, 2e-6, 6.5e-8  # kg/s, per rad/s, per N m, kg/J: fuel = C0 + C1 w + C2 T + K w T
 RATIOS, FD, ETA = np.array([3.0, 2.0, 1.4, 1.0]), 4.0, 0.9
 M, RW, JW, J = 1000.0, 0.3, 2.0, 0.2  # kg, m, kg m2 (wheels), kg m2 (engine side)
-R0, R1, R2 = 150.0, 0.0, 0.4  # road load N, N s/m, N s2/m2
+R0, R1, R2 = 150.0, 8.0, 0.4  # road load N, N s/m, N s2/m2
 A_BUFFER = 0.40
 PEDALS = (0.5, 1.0)  # on torque-map rows: the reference reads a row with np.interp
 
@@ -89,7 +89,7 @@ def bsfc_fit(n, pedal):  # eq. (25) on 40 speeds over the gear's range
     v = np.linspace(*speed_range(n), 40)
     w, t = omega(n, v), torque(pedal, omega(n, v))
     assert np.all(t > 0)
-    return np.polyfit(v, (C0 + C1 * w + K * w * t) / (t * w), 2)
+    return np.polyfit(v, (C0 + C1 * w + C2 * t + K * w * t) / (t * w), 2)
 
 
 def fuel_per_second(n, pedal, v, a):  # eq. (19) in SI (kg/s): g_e v (F_r + F_a + delta m a) / eta
@@ -128,7 +128,8 @@ def car():
     from orchestrator.schedules.locked_driveline import LockedDriveline
 
     fuel_speed, fuel_torque = np.array([IDLE, TOP]), np.array([0.0, 150.0])
-    fuel = C0 + C1 * fuel_speed[:, None] + K * fuel_speed[:, None] * fuel_torque[None, :]
+    fuel = (C0 + C1 * fuel_speed[:, None] + C2 * fuel_torque[None, :]
+            + K * fuel_speed[:, None] * fuel_torque[None, :])
     maps = EngineMaps(TORQUE_PEDAL, TORQUE_SPEED, TORQUE, False, fuel_speed, fuel_torque, fuel, True, IDLE, TOP)
     return LockedDriveline(maps, RATIOS, FD, ETA, M, RW, JW, J, R0, R1, R2)
 
@@ -137,9 +138,9 @@ def test_the_reference_car_by_hand():
     # delta_1 = 1 + 2/90 + 0.2 * 12^2 * 0.9 / 90 = 1.31111...; 2nd gear from 1000 rpm: v = 104.72 * 0.3 / 8
     assert delta(1) == pytest.approx(1 + 2 / 90 + 0.288, rel=1e-12)
     assert speed_range(2)[0] == pytest.approx(1000 * np.pi / 30 * 0.3 / 8, rel=1e-12)
-    # 1st at 1000 rpm, full pedal: (100 * 12 * 0.9 / 0.3 - 150 - 0.4 v^2) / (delta_1 * 1000)
+    # 1st at 1000 rpm, full pedal: (100 * 12 * 0.9 / 0.3 - 150 - 8 v - 0.4 v^2) / (delta_1 * 1000)
     v = speed_range(1)[0]
-    assert accel(1, 1.0, v) == pytest.approx((3600 - 150 - 0.4 * v * v) / (delta(1) * 1000), rel=1e-12)
+    assert accel(1, 1.0, v) == pytest.approx((3600 - 150 - 8 * v - 0.4 * v * v) / (delta(1) * 1000), rel=1e-12)
 
 
 def test_locked_driveline_matches_the_reference(car):
@@ -195,8 +196,8 @@ def test_bsfc_fit_matches_the_reference(car):
             assert fit_bsfc(car, n, pedal).coefficients == pytest.approx(bsfc_fit(n, pedal), rel=1e-9)
 
 
-# acceleration 1 m/s2 moves every crossing: at zero acceleration the 3->4 upshift at full pedal is
-# 19.53 m/s, at 1 m/s2 16.69 m/s (the lower gear's larger delta_n makes it pay more to accelerate)
+# acceleration moves the crossings: at zero acceleration the 3->4 upshift at full pedal is 22.37 m/s,
+# at 1 m/s2 20.98 m/s (the lower gear's larger delta_n makes it pay more to accelerate)
 @pytest.mark.parametrize("acceleration", [0.0, 0.5, 1.0])
 @pytest.mark.parametrize("pair", [1, 2, 3])
 @pytest.mark.parametrize("pedal", PEDALS)
@@ -214,7 +215,7 @@ def test_the_acceleration_term_moves_the_economy_roots():
     for pedal in PEDALS:
         still, moving = economy_upshift(3, pedal, 0.0), economy_upshift(3, pedal, 1.0)
         assert still[1] == moving[1] == "crossing"
-        assert still[0] - moving[0] > 0.8  # m/s
+        assert still[0] - moving[0] > 0.5  # m/s
 
 
 @pytest.mark.parametrize("pair", [1, 2, 3])
@@ -243,8 +244,8 @@ def test_three_parameter_schedule_at_two_accelerations_matches_the_reference(car
     assert (design.cases == rules).all()
     assert design.schedule.upshift == pytest.approx(up, abs=1e-6)
     assert design.schedule.downshift == pytest.approx(down, abs=1e-6)
-    # the two acceleration slices differ (3->4 at full pedal by 2.8 m/s): the schedule has three parameters
-    assert design.schedule.upshift[2, 0, 1] - design.schedule.upshift[2, 1, 1] > 2.0
+    # the two acceleration slices differ (3->4 at full pedal by 1.4 m/s): the schedule has three parameters
+    assert design.schedule.upshift[2, 0, 1] - design.schedule.upshift[2, 1, 1] > 1.0
 
 
 @pytest.mark.parametrize("pair", [1, 2, 3])
@@ -261,3 +262,16 @@ def test_economy_without_positive_torque_upshifts_at_the_higher_gears_lowest_spe
                                                                   "higher gear's lowest speed")
     speed, case, _ = project_upshift(car, pair, 0.0)
     assert (speed, case) == (pytest.approx(expected, rel=1e-12), "higher gear's lowest speed")
+
+
+def test_plain_economy_schedule_matches_the_reference(car):
+    from orchestrator.schedules.economy import DEFAULT_ACCELERATION, design_economy
+
+    raw = np.array([[economy_fixed_point(n, p)[0] for p in PEDALS] for n in (1, 2, 3)])
+    up, down = lines(raw, "robust")
+    schedule = design_economy(car, pedal=PEDALS, buffer_zone=A_BUFFER).schedule
+    assert not schedule.depends_on_acceleration
+    assert schedule.upshift[:, 0] == pytest.approx(up, abs=1e-5)
+    assert schedule.downshift[:, 0] == pytest.approx(down, abs=1e-5)
+    # docs/design.md: the three-parameter schedule's default acceleration grid
+    assert DEFAULT_ACCELERATION == (0.0, 0.25, 0.5, 0.75, 1.0)
