@@ -56,8 +56,9 @@ class PlannedRun:
 
     def identity(self) -> dict[str, object]:
         """The table columns that say which run this is: cycle, schedule, swept values, FMU checksums, key."""
-        return {"cycle": self.run.cycle, "schedule": self.run.schedule, **self.run.values,
-                **{f"{FMU_PREFIX}{role}.sha256": fmu.sha256 for role, fmu in self.task.fmus.items()}, "key": self.task.key}
+        checksums = {f"{FMU_PREFIX}{role}.sha256": fmu.sha256 for role, fmu in self.task.fmus.items()}
+        return {"cycle": self.run.cycle, "schedule": self.run.schedule, **self.run.values, **checksums,
+                "key": self.task.key}
 
 
 @dataclass(frozen=True)
@@ -70,43 +71,69 @@ class Plan:
 
 def plan_sweep(sweep: Sweep) -> Plan:
     """Resolve every run of ``sweep``; ``SweepFileError`` names the file and what cannot be used."""
-    variants: dict[str, VehicleSpec] = {}
-    schedules: dict[tuple[str, str], ShiftSchedule] = {}
-    fmus: dict[str, bytes] = {}
-    checksums: dict[Path, str] = {}
+    resolve = _Resolver(sweep)
     runs, seen = [], {}
     for run in sweep.runs():
-        vehicle_values = {k: v for k, v in run.values.items() if not k.startswith(FMU_PREFIX)}
-        variant_id = json.dumps(vehicle_values, sort_keys=True)
-        if variant_id not in variants:
-            try:
-                variants[variant_id] = sweep.vehicle.with_values(vehicle_values)
-            except VehicleSpecError as error:
-                raise SweepFileError(f"{sweep.path}: the run {_shown(run.values)}: {error}") from None
-        vehicle = variants[variant_id]
-        if (variant_id, run.schedule) not in schedules:
-            try:
-                schedules[variant_id, run.schedule] = schedule_for(vehicle, sweep.file(run.schedule))
-            except (ScheduleError, FileNotFoundError, ValueError) as error:
-                raise SweepFileError(f"{sweep.path}: schedule '{run.schedule}' for the run "
-                                     f"{_shown(run.values)}: {error}") from None
-        replaced = {k.removeprefix(FMU_PREFIX): sweep.file(v) for k, v in run.values.items() if k.startswith(FMU_PREFIX)}
-        roles = {}
-        for role, path in fmu_paths(RunConfig(fmus=replaced)).items():
-            if path not in checksums:
-                data = path.read_bytes()
-                checksums[path] = hashlib.sha256(data).hexdigest()
-                fmus[checksums[path]] = data
-            roles[role] = ShippedFmu(path.name, checksums[path])
-        cycle, schedule = sweep.cycles[run.cycle], schedules[variant_id, run.schedule]
-        key = run_key(vehicle, cycle, schedule, {role: fmu.sha256 for role, fmu in roles.items()}, sweep.step_s, RunConfig.algorithm, sweep.wot)
+        vehicle, schedule, fmus = resolve.vehicle(run), resolve.schedule(run), resolve.fmus(run)
+        cycle = sweep.cycles[run.cycle]
+        key = run_key(vehicle, cycle, schedule, {role: fmu.sha256 for role, fmu in fmus.items()}, sweep.step_s,
+                      RunConfig.algorithm, sweep.wot)
         if key in seen:
             raise SweepFileError(f"{sweep.path}: the runs {_described(seen[key])} and {_described(run)} are the same "
                                  "run (same vehicle values, cycle, schedule and FMUs); list each value once")
         seen[key] = run
-        runs.append(PlannedRun(run, Task(key, vehicle, cycle, schedule, roles, sweep.step_s, RunConfig.algorithm,
+        runs.append(PlannedRun(run, Task(key, vehicle, cycle, schedule, fmus, sweep.step_s, RunConfig.algorithm,
                                          sweep.wot, sweep.save == "results", sweep.timeout_s)))
-    return Plan(runs, fmus)
+    return Plan(runs, resolve.fmu_bytes)
+
+
+class _Resolver:
+    """A run's vehicle variant, schedule and FMUs, each made (designed, read, hashed) once per sweep."""
+
+    def __init__(self, sweep: Sweep):
+        self.sweep = sweep
+        self.variants: dict[str, VehicleSpec] = {}
+        self.schedules: dict[tuple[str, str], ShiftSchedule] = {}
+        self.checksums: dict[Path, str] = {}
+        self.fmu_bytes: dict[str, bytes] = {}
+
+    def vehicle(self, run: Run) -> VehicleSpec:
+        values = _vehicle_values(run)
+        variant = json.dumps(values, sort_keys=True)
+        if variant not in self.variants:
+            try:
+                self.variants[variant] = self.sweep.vehicle.with_values(values)
+            except VehicleSpecError as error:
+                raise SweepFileError(f"{self.sweep.path}: the run {_shown(run.values)}: {error}") from None
+        return self.variants[variant]
+
+    def schedule(self, run: Run) -> ShiftSchedule:
+        """The schedule of the run, designed for its variant if it names a design method."""
+        key = (json.dumps(_vehicle_values(run), sort_keys=True), run.schedule)
+        if key not in self.schedules:
+            try:
+                self.schedules[key] = schedule_for(self.vehicle(run), self.sweep.file(run.schedule))
+            except (ScheduleError, FileNotFoundError, ValueError) as error:
+                raise SweepFileError(f"{self.sweep.path}: schedule '{run.schedule}' for the run "
+                                     f"{_shown(run.values)}: {error}") from None
+        return self.schedules[key]
+
+    def fmus(self, run: Run) -> dict[str, ShippedFmu]:
+        """Each plant role's FMU: the run's replacement, else ours; the same bytes anywhere are one FMU."""
+        replaced = {k.removeprefix(FMU_PREFIX): self.sweep.file(v) for k, v in run.values.items()
+                    if k.startswith(FMU_PREFIX)}
+        shipped = {}
+        for role, path in fmu_paths(RunConfig(fmus=replaced)).items():
+            if path not in self.checksums:
+                data = path.read_bytes()
+                self.checksums[path] = hashlib.sha256(data).hexdigest()
+                self.fmu_bytes[self.checksums[path]] = data
+            shipped[role] = ShippedFmu(path.name, self.checksums[path])
+        return shipped
+
+
+def _vehicle_values(run: Run) -> dict[str, object]:
+    return {k: v for k, v in run.values.items() if not k.startswith(FMU_PREFIX)}
 
 
 def _described(run: Run) -> str:
