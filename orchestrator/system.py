@@ -33,7 +33,6 @@ TOML layout (FMU paths are relative to the TOML file)::
 from __future__ import annotations
 
 import functools
-import tomllib
 from collections import deque
 from collections.abc import Callable, Hashable, Iterable, Mapping
 from pathlib import Path
@@ -41,6 +40,7 @@ from typing import Any, NamedTuple, TypeVar
 
 from orchestrator.component import Component, Port
 from orchestrator.names import did_you_mean
+from orchestrator.tomlfile import read_toml
 
 BlockFactory = Callable[..., Component]
 """Builds a Python block: ``factory(name, **parameters) -> Component``."""
@@ -229,10 +229,7 @@ class System:
         blocks by the factory registered under their ``block`` name.
         """
         path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise SystemDescriptionError(f"{path}: cannot read system description: {exc}") from exc
+        data = read_toml(path, SystemDescriptionError, "system")
         try:
             return cls._from_mapping(data, path.parent, fmu_factory)
         except SystemDescriptionError as exc:

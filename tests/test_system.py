@@ -276,7 +276,7 @@ def test_toml_unknown_block_and_keys_are_named(tmp_path):
 
 
 def test_toml_errors_name_the_file(tmp_path):
-    with pytest.raises(SystemDescriptionError, match=r"car\.toml: cannot read system description: Invalid value"):
+    with pytest.raises(SystemDescriptionError, match=r"car\.toml: not valid TOML: Invalid value"):
         System.from_toml(write(tmp_path, "connections = [\n"))
     with pytest.raises(SystemDescriptionError, match=r"car\.toml: \[inputs\] 'engine.pedal' must be a number"):
         System.from_toml(write(tmp_path, CAR_TOML.replace("= 0.25", '= "low"')), fake_fmu([]))

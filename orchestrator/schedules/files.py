@@ -24,11 +24,11 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
+from orchestrator import tomlfile
 from orchestrator.atomic import write_text
 from orchestrator.schedules.schedule import ScheduleError, ShiftSchedule, check_schedule
 from orchestrator.units import MS_PER_KMH
@@ -71,13 +71,7 @@ def load_schedule(name_or_path: str | Path, max_speed_per_gear=None) -> ShiftSch
 
 def read_toml(path: Path) -> dict:
     """The TOML table of a schedule file; a ScheduleError naming the file if it cannot be read."""
-    try:
-        with path.open("rb") as stream:
-            return tomllib.load(stream)
-    except FileNotFoundError:
-        raise ScheduleError(f"{path}: shift schedule file not found") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ScheduleError(f"{path}: not valid TOML: {error}") from None
+    return tomlfile.read_toml(path, ScheduleError, "shift schedule")
 
 
 def read_schedule(path: str | Path, max_speed_per_gear=None) -> ShiftSchedule:

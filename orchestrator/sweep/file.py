@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +29,7 @@ from orchestrator.config import RunConfig
 from orchestrator.cycles import CycleError, DriveCycle, load_cycle
 from orchestrator.names import did_you_mean
 from orchestrator.run import PLANT_FMUS
+from orchestrator.tomlfile import read_toml
 from orchestrator.vehicles import VehicleSpec, VehicleSpecError, load_vehicle
 
 SAVE_MODES = ("metrics", "results")
@@ -79,13 +79,7 @@ class Sweep:
 def load_sweep(path: str | Path) -> Sweep:
     """Read and check the sweep file ``path``; ``SweepFileError`` names the file and key of any fault."""
     path = Path(path)
-    try:
-        with open(path, "rb") as file:
-            data = tomllib.load(file)
-    except FileNotFoundError:
-        raise SweepFileError(f"{path}: sweep file not found") from None
-    except tomllib.TOMLDecodeError as error:
-        raise SweepFileError(f"{path}: not valid TOML: {error}") from None
+    data = read_toml(path, SweepFileError, "sweep")
     for key in data:
         if key not in KEYS:
             raise SweepFileError(f"{path}: unknown key '{key}'{did_you_mean(key, KEYS, 'keys')}")

@@ -8,7 +8,6 @@ padded to the FMUs' fixed sizes, see docs/model.md "Table sizes").
 from __future__ import annotations
 
 import copy
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,8 +16,9 @@ import numpy as np
 
 from orchestrator.names import did_you_mean
 from orchestrator.tables import pad_table
-from orchestrator.vehicles.schema import VehicleSpecError, check_vehicle
+from orchestrator.tomlfile import read_toml
 from orchestrator.units import RAD_S_PER_RPM
+from orchestrator.vehicles.schema import VehicleSpecError, check_vehicle
 
 HERE = Path(__file__).parent
 
@@ -107,13 +107,7 @@ def load_vehicle(name_or_path: str | Path) -> VehicleSpec:
             raise VehicleSpecError(
                 f"unknown vehicle '{name_or_path}'; shipped vehicles: {', '.join(list_vehicles())}"
             )
-    try:
-        with open(path, "rb") as file:
-            data = tomllib.load(file)
-    except FileNotFoundError:
-        raise VehicleSpecError(f"{path}: vehicle file not found") from None
-    except tomllib.TOMLDecodeError as error:
-        raise VehicleSpecError(f"{path}: not valid TOML: {error}") from None
+    data = read_toml(path, VehicleSpecError, "vehicle")
     check_vehicle(data, path)
     spec = VehicleSpec(name=str(data.get("name", path.stem)), path=path, data=data)
     plant_parameters(spec)  # checks the tables the FMUs will get
