@@ -4,7 +4,6 @@ hand calculations and the Converter FMU; the gear table in closed loop; the ``op
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
