@@ -119,37 +119,34 @@ class _Watch:
         self.layout = layout
         self.recording = _open(self.folder, index, len(layout["columns"]), mode="r")
 
-    def where(self) -> tuple[str, float, str, int]:
-        """Component, time (s), its FMU file and the rows complete, from the child's last report."""
+    def where(self) -> tuple[str, float, int]:
+        """Component, time (s) and the rows complete, from the child's last report."""
         step, index = (int(v) for v in self.recording.position)
-        component = self.layout["order"][index]
         time = self.layout["start_time"] + max(step, 0) * self.layout["step_size"]
+        return self.layout["order"][index], time, int(np.count_nonzero(np.asarray(self.recording.steps) >= 0))
+
+    def failure(self, what: str) -> SimulationError:
+        """``what`` (with ``{call}`` and ``{time}``) befell the component being called, named with its FMU."""
+        component, time, rows = self.where()
         fmu = self.layout["metadata"].get("fmus", {}).get(component, {})
-        return component, time, fmu.get("path", ""), int(np.count_nonzero(np.asarray(self.recording.steps) >= 0))
+        in_fmu = f" in FMU {fmu['path']}" if fmu.get("path") else ""
+        return SimulationError(f"component {component!r}{in_fmu} " + what.format(call=_call(self.folder, fmu),
+                                                                               time=f"{time:g}"),
+                               component, time, recorded_result(self.recording, rows, self.layout, False))
 
     def crash(self, exitcode: int | None) -> SimulationError:
         if self.recording is None:
             return SimulationError(f"the simulation process ended ({_ending(exitcode)}) before its first macro step"
                                    f"{_stack_note(self.folder)}", "", 0.0, None)
-        component, time, path, rows = self.where()
-        call = _call(self.folder, self.layout["metadata"].get("fmus", {}).get(component, {}))
-        in_fmu = f" in FMU {path}" if path else ""
-        return SimulationError(
-            f"component {component!r}{in_fmu} crashed the simulation process ({_ending(exitcode)}) in {call} at "
-            f"t = {time:g} s", component, time, recorded_result(self.recording, rows, self.layout, False))
+        return self.failure(f"crashed the simulation process ({_ending(exitcode)}) in {{call}} at t = {{time}} s")
 
     def hang(self, child) -> SimulationError:
         os.kill(child.pid, signal.SIGUSR1)  # faulthandler writes the child's stack
         clock.sleep(0.2)
         child.kill()
         child.join()
-        component, time, path, rows = self.where()
-        call = _call(self.folder, self.layout["metadata"].get("fmus", {}).get(component, {}))
-        in_fmu = f" in FMU {path}" if path else ""
-        return SimulationError(
-            f"component {component!r}{in_fmu} did not return from {call} at t = {time:g} s within "
-            f"{self.call_timeout_s:g} s; the run was stopped", component, time,
-            recorded_result(self.recording, rows, self.layout, False))
+        return self.failure(f"did not return from {{call}} at t = {{time}} s within {self.call_timeout_s:g} s; "
+                            "the run was stopped")
 
     def stop(self, child, signal_number: int) -> RunInterrupted:
         if child.is_alive():
@@ -161,7 +158,7 @@ class _Watch:
         name = signal.Signals(signal_number).name
         if self.recording is None:
             return RunInterrupted(f"interrupted ({name}) before the first macro step", "", 0.0, None, signal_number)
-        component, time, _, rows = self.where()
+        component, time, rows = self.where()
         return RunInterrupted(f"interrupted ({name}) at t = {time:g} s", component, time,
                               recorded_result(self.recording, rows, self.layout, False), signal_number)
 
