@@ -19,23 +19,12 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import statistics
-import time
 
+from timing import median_ms  # benchmarks/timing.py, beside this script
 from orchestrator.schedules.acceleration import acceleration_curves, design_dynamic
 from orchestrator.schedules.economy import design_economy, design_economy_3p
 from orchestrator.schedules.locked_driveline import LockedDriveline
 from orchestrator.vehicles import load_vehicle
-
-
-def median_ms(call, repeats: int) -> float:
-    call()
-    times = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        call()
-        times.append(time.perf_counter() - started)
-    return statistics.median(times) * 1e3
 
 
 def main() -> None:

@@ -20,27 +20,16 @@ import argparse
 import json
 import math
 import platform
-import statistics
-import time
 
 import numpy as np
 
+from timing import median_ms  # benchmarks/timing.py, beside this script
 from orchestrator.config import OptimalOptions
 from orchestrator.cycles import load_cycle
 from orchestrator.optimal.bound import fuel_bound
 from orchestrator.optimal.dp import optimal_gears, transition_rule
 from orchestrator.optimal.model import BackwardCar, Trace
 from orchestrator.vehicles import load_vehicle
-
-
-def median_ms(call, repeats: int) -> float:
-    call()
-    times = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        call()
-        times.append(time.perf_counter() - started)
-    return statistics.median(times) * 1e3
 
 
 def loop_dp(cost: np.ndarray, shift_penalty: float, dwell: int) -> float:

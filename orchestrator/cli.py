@@ -574,7 +574,9 @@ def main(argv: list[str] | None = None) -> int:
     progress.enabled = False if args.quiet else None
     previous = signal.signal(signal.SIGTERM, terminate_as_interrupt)
     try:
-        with contextlib.redirect_stdout(open(os.devnull, "w")) if args.quiet else contextlib.nullcontext():
+        with contextlib.ExitStack() as quiet:
+            if args.quiet:
+                quiet.enter_context(contextlib.redirect_stdout(quiet.enter_context(open(os.devnull, "w"))))
             return args.handler(args)
     except BrokenPipeError:  # the reader went away (| head): stop writing, quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -21,6 +21,7 @@ from orchestrator.schedules.schedule import ShiftSchedule
 from orchestrator.system import System
 from orchestrator.tables import interpolate, pad_table
 from orchestrator.units import UNITS, conversion
+from test_master import Gain, Integrator  # the master tests' blocks: y = k u, and x' = u by forward Euler
 
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
@@ -174,39 +175,11 @@ class Source(PythonBlock):
         self.y[0] = self.a + self.b * (time + step_size)
 
 
-class Scale(PythonBlock):
-    """y = k u, direct feedthrough."""
-
-    inputs = (Port("u"),)
-    outputs = (Port("y"),)
-    feedthrough = {"y": ("u",)}
-
-    def __init__(self, name, k):
-        self.k = k
-        super().__init__(name)
-
-    def update_outputs(self):
-        self.y[0] = self.k * self.u[0]
-
-    def step(self, time, step_size):
-        pass
-
-
-class Accumulate(PythonBlock):
-    """x' = u by forward Euler."""
-
-    inputs = (Port("u"),)
-    outputs = (Port("x"),)
-
-    def step(self, time, step_size):
-        self.y[0] += step_size * self.u[0]
-
-
 def chains(parameters):
     """One source -> scale -> accumulate chain per parameter triple; chains are independent."""
     blocks, connections = [], []
     for i, (a, b, k) in enumerate(parameters):
-        blocks += [Source(f"s{i}", a, b), Scale(f"k{i}", k), Accumulate(f"x{i}")]
+        blocks += [Source(f"s{i}", a, b), Gain(f"k{i}", k), Integrator(f"x{i}", 0.0)]
         connections += [f"s{i}.y -> k{i}.u", f"k{i}.y -> x{i}.u"]
     return blocks, connections
 
